@@ -48,7 +48,7 @@ and the reason. A state beyond the divergence limit stops it with
 
 from __future__ import annotations
 
-import itertools
+import ctypes
 import logging
 import math
 import signal
@@ -81,8 +81,8 @@ DELAYED_CONNECTION = ("controller.actuator_force", "plant.actuator_force")
 ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
 
 #: Units of the master's own columns.
-MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force": "N",
-                "actuator_force_delayed": "N"}
+MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
+                "actuator_force": "N"}
 
 
 @dataclass
@@ -252,19 +252,34 @@ class _InterruptFlag:
 
 
 class _Loop:
-    """The stepping loop of :func:`run` (see the module docstring for the scheme)."""
+    """The stepping loop of :func:`run` (see the module docstring for the scheme).
+
+    The loop works a block of :data:`~cosim.recorder.CHUNK_ROWS` communication points at
+    a time, in one float64 array whose row ``i`` is the result row of ``t_k``. The FMUs
+    read their inputs from, and write their outputs into, that array through the raw
+    FMI functions (:class:`~cosim.fmu_instance.RealPort`): ``fmi2GetReal`` of the plant
+    after step ``k`` fills the plant columns of row ``i + 1``, the controller's sensor
+    inputs are those columns, the plant's road and delayed force are three adjacent
+    columns of row ``i``. The road, the time column and an open-loop command are
+    computed for the whole block at once; the non-finite check of the plant outputs and
+    the command runs on the block (the first non-finite row ends the result exactly as a
+    check at every step would), the divergence check runs at every step.
+    """
 
     def __init__(self, plant: FMUInstance, ctrl: FMUInstance | None, controller,
                  experiment: Experiment, n_steps: int, buffer: DelayBuffer,
                  controller_outputs: list[str] | None = None):
         self.plant, self.ctrl, self.controller = plant, ctrl, controller
         self.experiment, self.n_steps, self.buffer = experiment, n_steps, buffer
-        self.plant_out_names = plant.names_with("output")
-        self.plant_inputs = [_local(DELAYED_CONNECTION[1]), *map(_local, ROAD_INPUTS)]
+        sensors = [_local(s) for s, _ in SENSOR_CONNECTIONS]
+        plant.value_references(sensors)  # a missing sensor output is refused here
+        # The sensed outputs first: the controller reads them as one run of columns.
+        self.plant_out_names = sensors + [n for n in plant.names_with("output")
+                                          if n not in sensors]
+        self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1])]
         plant.value_references(self.plant_inputs)  # a missing variable is refused here
         self.i_x1 = self.plant_out_names.index("body_displacement")
         self.i_stroke = self.plant_out_names.index("suspension_stroke")
-        self.sensor_src = [self.plant_out_names.index(_local(s)) for s, _ in SENSOR_CONNECTIONS]
         self.diag_names: list[str] = []
         if ctrl is not None:
             force_name = _local(DELAYED_CONNECTION[0])
@@ -287,107 +302,80 @@ class _Loop:
         if ctrl is not None:
             self.units.update({n: ctrl.variable(n).unit or "" for n in self.diag_names})
 
-    def _at_points(self, function):
-        """``function(t)`` at the communication points, evaluated a chunk at a time so that
-        a drive of any length holds one chunk (used for the road and an open-loop force)."""
-        h, t0, n = self.experiment.step, self.experiment.start_time, self.n_steps
-        for k0 in range(0, n + 1, CHUNK_ROWS):
-            k1 = min(k0 + CHUNK_ROWS, n + 1)
-            yield from np.asarray(function(t0 + np.arange(k0, k1) * h), float).tolist()
+        # Columns of a block row: the result's columns in order (time first), with one more,
+        # NEXT, before the diagnostics: the controller's command read after the step, i.e.
+        # U(t_{k+1}), which the row of t_{k+1} then records as actuator_force.
+        n_plant = len(self.plant_out_names)
+        self.PLANT = 1
+        self.ROAD = 1 + n_plant                  # road_height, road_velocity, then DELAYED
+        self.DELAYED = self.ROAD + 2
+        self.FORCE = self.DELAYED + 1
+        self.NEXT = self.FORCE + 1
+        self.width = self.NEXT + 1 + len(self.diag_names)
+        self.visible = [c for c in range(self.width) if c != self.NEXT]
+
+    def _block_values(self, function, k0: int, k1: int, what: str) -> np.ndarray:
+        """``function`` at the communication points ``k0 .. k1 - 1`` (one block)."""
+        t = self.experiment.start_time + np.arange(k0, k1) * self.experiment.step
+        values = np.asarray(function(t), dtype=float)
+        if values.shape != t.shape:
+            raise ConfigurationError(f"The {what} must give one value per time; for "
+                                     f"{t.size} times it gave shape {values.shape}.")
+        return values
 
     def run(self, plant_parameters: dict, csv_path, keep_in_memory: bool) -> SimulationResult:
-        exp, plant, ctrl, buffer = self.experiment, self.plant, self.ctrl, self.buffer
+        exp, plant, ctrl = self.experiment, self.plant, self.ctrl
         h, t0, n_steps = exp.step, exp.start_time, self.n_steps
-        limit = exp.divergence_limit
-        n_diag = len(self.diag_names)
-        nan_diag = [math.nan] * n_diag
         metrics = MetricsAccumulator(self.columns, h)
         recorder = Recorder(self.columns, csv_path=csv_path, keep_in_memory=keep_in_memory,
                             accumulators=[metrics])
-        commands = self._at_points(self.controller.function) if ctrl is None else None
         status = dict(success=True, message="completed", diverged=False, diverged_time=None)
-        road = self._at_points(exp.road.height)
-        k, t = 0, t0
-        pending = None
+        rows = CHUNK_ROWS
+        block = np.full((rows + 1, self.width), math.nan)  # row `rows` receives the next block's
+        cell = (ctypes.c_double * block.size).from_buffer(block)  # first plant outputs
+        state = _LoopState()
+        state.t = t0
         interrupt = _InterruptFlag()
         try:
-            z_next = next(road)
-            z_after = next(road) if n_steps else z_next
-            road = itertools.chain([z_after], road)
+            z = self._block_values(exp.road.height, 0, min(rows, n_steps) + 1, "road")
             # The plant starts with the inputs of its first step, so its outputs at t0 are
             # those the result's first row records.
+            v0 = (z[1] - z[0]) / h if n_steps else 0.0
             plant.initialize(t0, exp.stop_time, plant_parameters,
-                             inputs={"actuator_force": 0.0, "road_height": z_next,
-                                     "road_velocity": (z_after - z_next) / h})
-            plant_port = plant.real_port(self.plant_inputs, self.plant_out_names)
+                             inputs={"actuator_force": 0.0, "road_height": z[0],
+                                     "road_velocity": v0})
+            state.plant = plant.real_port(self.plant_inputs, self.plant_out_names)
+            state.plant.check("getReal", state.plant.get_raw(
+                state.plant.component, state.plant.vr_out, state.plant.n_out,
+                block.ctypes.data + 8 * self.PLANT), t0)
             if ctrl is not None:
                 ctrl.initialize(t0, exp.stop_time, self.controller.parameters)
-                ctrl_port = ctrl.real_port(self.ctrl_inputs, self.ctrl_outputs)
-                command = ctrl_port.get(t0)[0]
-            else:
-                command = next(commands)
-            y = plant_port.get(t0)
-            sensor_src = self.sensor_src
-            i_x1, i_stroke = self.i_x1, self.i_stroke
-            while True:
-                t = t0 + k * h
-                z_k = z_next
-                if interrupt.raised:
-                    raise KeyboardInterrupt
-                if not math.isfinite(sum(y) + command):  # one test for NaN or inf anywhere
-                    bad = [n for n, v in zip(self.plant_out_names, y) if not math.isfinite(v)]
-                    bad = bad or ["the sum of the plant outputs (overflow)"]
-                    if not math.isfinite(command):
-                        bad.append("actuator_force")
-                    status.update(success=False, diverged=True, diverged_time=t,
-                                  message=f"non-finite value of {', '.join(bad)} at t = {t:.6g} s")
-                    recorder.append(t, [*y, z_k, math.nan, command, math.nan, *nan_diag])
+                state.ctrl = ctrl.real_port(self.ctrl_inputs, self.ctrl_outputs)
+                state.command = state.ctrl.get(t0)[0]
+            for k0 in range(0, n_steps + 1, rows):
+                k1 = min(k0 + rows, n_steps + 1)
+                if k0:
+                    block[0, self.PLANT:self.ROAD] = block[rows, self.PLANT:self.ROAD]
+                    z = self._block_values(exp.road.height, k0, min(k1, n_steps) + 1, "road")
+                m = k1 - k0
+                self._prepare(block, k0, k1, z, state)
+                done = self._step_block(block, cell, k0, m, state, interrupt)
+                self._hand_on(block, recorder, state, status)
+                if done or state.stop is not None:
                     break
-                if abs(y[i_x1]) > limit or abs(y[i_stroke]) > limit:
-                    status.update(diverged=True, diverged_time=t,
-                                  message=f"diverged at t = {t:.6g} s: |body displacement| or "
-                                          f"|suspension stroke| exceeded {limit:g} m")
-                    recorder.append(t, [*y, z_k, math.nan, command, math.nan, *nan_diag])
-                    break
-                delayed = buffer.push(command)
-                if k == n_steps:
-                    recorder.append(t, [*y, z_k, 0.0, command, delayed, *nan_diag])
-                    break
-                z_next = next(road)
-                v_k = (z_next - z_k) / h
-                if not math.isfinite(v_k):
-                    status.update(success=False, message=f"the road {exp.road.name} has a "
-                                  f"non-finite height at t = {t:.6g} s or the next step")
-                    recorder.append(t, [*y, z_k, math.nan, command, delayed, *nan_diag])
-                    break
-                pending = [*y, z_k, v_k, command, delayed]
-                plant_port.set((delayed, z_k, v_k), t)
-                if ctrl is not None:
-                    ctrl_port.set([y[i] for i in sensor_src], t)
-                plant_port.step(t, h)
-                if ctrl is not None:
-                    ctrl_port.step(t, h)
-                    cy = ctrl_port.get(t)
-                    diag, next_command = cy[1:], cy[0]
-                else:
-                    diag, next_command = nan_diag, next(commands)
-                recorder.append(t, [*pending, *diag])
-                pending = None
-                command = next_command
-                y = plant_port.get(t + h)
-                k += 1
         except FMUStepError as exc:
-            message = f"FMU {exc.instance!r} failed at t = {t:.6g} s: {exc.reason}"
+            message = f"FMU {exc.instance!r} failed at t = {state.t:.6g} s: {exc.reason}"
             status.update(success=False, message=message)
             logger.error("%s", message)
         except KeyboardInterrupt:
-            status.update(success=False, message=f"interrupted at t = {t:.6g} s")
-            logger.warning("run interrupted at t = %.6g s", t)
+            status.update(success=False, message=f"interrupted at t = {state.t:.6g} s")
+            logger.warning("run interrupted at t = %.6g s", state.t)
         finally:
             interrupt.restore()
-            if pending is not None:  # the state at t was computed; the step from t failed
-                recorder.append(t, [*pending, *nan_diag])
-            recorder.close()
+            try:  # the rows of the block so far, whatever stopped the loop
+                self._hand_on(block, recorder, state, status)
+            finally:
+                recorder.close()
         if keep_in_memory:
             time, signals = recorder.arrays()
         else:
@@ -399,3 +387,146 @@ class _Loop:
                                rows=recorder.rows_written,
                                controller=getattr(self.controller, "name", "fmu"))
         return result
+
+    def _prepare(self, block, k0: int, k1: int, z: np.ndarray, state: "_LoopState") -> None:
+        """Fill the columns a block knows in advance; find where its road stops being finite."""
+        exp, h, m = self.experiment, self.experiment.step, k1 - k0
+        block[:m, 0] = exp.start_time + np.arange(k0, k1) * h
+        block[:m, self.ROAD] = z[:m]
+        slope = np.diff(z) / h  # one per step of the block (none for the last point)
+        block[:len(slope), self.ROAD + 1] = slope
+        block[:m, self.DELAYED:] = math.nan
+        if len(slope) < m:
+            block[m - 1, self.ROAD + 1] = 0.0  # the stop time: no step follows
+        bad = np.flatnonzero(~np.isfinite(slope))
+        state.road_stop = k0 + int(bad[0]) if bad.size else -1
+        state.rows = 0
+        if self.ctrl is None:
+            state.commands = self._block_values(self.controller.function, k0,
+                                                min(k1 + 1, self.n_steps + 1), "open-loop force")
+            if k0 == 0:
+                state.command = float(state.commands[0])
+
+    def _step_block(self, block, cell, k0: int, m: int, state: "_LoopState",
+                    interrupt: "_InterruptFlag") -> bool:
+        """Step through the ``m`` points of a block; True when the run is complete."""
+        h, t0, n_steps = self.experiment.step, self.experiment.start_time, self.n_steps
+        limit = self.experiment.divergence_limit
+        push = self.buffer.push
+        width, row_bytes, base = self.width, 8 * self.width, block.ctypes.data
+        X1, STROKE = self.PLANT + self.i_x1, self.PLANT + self.i_stroke
+        DELAYED, FORCE, NEXT, PLANT = self.DELAYED, self.FORCE, self.NEXT, self.PLANT
+        plant = state.plant
+        p_set, p_step, p_get = plant.set_raw, plant.step_raw, plant.get_raw
+        p_comp, p_vr_in, p_vr_out, p_n_out = (plant.component, plant.vr_in, plant.vr_out,
+                                              plant.n_out)
+        road_offset = 8 * self.ROAD
+        sensor_offset = 8 * PLANT
+        closed = state.ctrl is not None
+        if closed:
+            ctrl = state.ctrl
+            c_set, c_step, c_get = ctrl.set_raw, ctrl.step_raw, ctrl.get_raw
+            c_comp, c_vr_in, c_vr_out, c_n_out = ctrl.component, ctrl.vr_in, ctrl.vr_out, ctrl.n_out
+            next_offset = 8 * NEXT
+        else:
+            commands = state.commands
+        command, road_stop = state.command, state.road_stop
+        for i in range(m):
+            k = k0 + i
+            state.t = t = t0 + k * h
+            j, address = i * width, base + i * row_bytes
+            if interrupt.raised:
+                state.rows, state.command = i, command
+                raise KeyboardInterrupt
+            cell[j + FORCE] = command
+            if not (abs(cell[j + X1]) <= limit and abs(cell[j + STROKE]) <= limit):
+                state.rows, state.stop = i + 1, "diverged"
+                return False
+            delayed = push(command)
+            cell[j + DELAYED] = delayed
+            if k == n_steps:
+                state.rows = i + 1
+                return True
+            if k == road_stop:
+                state.rows, state.stop = i + 1, "road"
+                return False
+            state.rows = i + 1  # from here on a failure keeps this row (its inputs are set)
+            status = p_set(p_comp, p_vr_in, 3, address + road_offset)
+            if status > 1:
+                plant.check("setReal", status, t)
+            if closed:
+                status = c_set(c_comp, c_vr_in, 3, address + sensor_offset)
+                if status > 1:
+                    ctrl.check("setReal", status, t)
+            status = p_step(p_comp, t, h, 1)
+            if status > 1:
+                plant.check("doStep", status, t)
+            if closed:
+                status = c_step(c_comp, t, h, 1)
+                if status > 1:
+                    ctrl.check("doStep", status, t)
+                status = c_get(c_comp, c_vr_out, c_n_out, address + next_offset)
+                if status > 1:
+                    ctrl.check("getReal", status, t)
+                command = cell[j + NEXT]
+            else:
+                command = float(commands[i + 1])
+            state.command = command
+            status = p_get(p_comp, p_vr_out, p_n_out, address + row_bytes + sensor_offset)
+            if status > 1:
+                plant.check("getReal", status, t + h)
+        state.command = command
+        return False
+
+    def _hand_on(self, block, recorder: Recorder, state: "_LoopState", status: dict) -> None:
+        """Pass the block's finished rows to the recorder, ending the result at the first
+        non-finite plant output or command, or where the loop stopped."""
+        n = state.rows
+        if n == 0:
+            return
+        data = block[:n]
+        checked = data[:, list(range(self.PLANT, self.ROAD)) + [self.FORCE]]
+        bad_rows = np.flatnonzero(~np.isfinite(checked).all(axis=1))
+        stop = state.stop
+        if bad_rows.size:
+            n, stop = int(bad_rows[0]) + 1, "non-finite"
+        last = data[n - 1]
+        t = float(last[0])
+        if stop == "non-finite":
+            bad = [name for name, v in zip(self.plant_out_names, last[self.PLANT:self.ROAD])
+                   if not math.isfinite(v)]
+            bad = bad or ["the sum of the plant outputs (overflow)"]
+            if not math.isfinite(last[self.FORCE]):
+                bad.append("actuator_force")
+            status.update(success=False, diverged=True, diverged_time=t,
+                          message=f"non-finite value of {', '.join(bad)} at t = {t:.6g} s")
+        elif stop == "diverged":
+            status.update(diverged=True, diverged_time=t,
+                          message=f"diverged at t = {t:.6g} s: |body displacement| or "
+                                  f"|suspension stroke| exceeded "
+                                  f"{self.experiment.divergence_limit:g} m")
+        elif stop == "road":
+            status.update(success=False, message=f"the road {self.experiment.road.name} has a "
+                                                 f"non-finite height at t = {t:.6g} s or the "
+                                                 f"next step")
+        if stop is not None:
+            state.stop = stop
+            last[self.NEXT:] = math.nan  # no step of the controller belongs to this row
+            last[self.ROAD + 1] = math.nan
+            if stop != "road":
+                last[self.DELAYED] = math.nan
+        recorder.extend(data[:n, self.visible])
+        state.rows = 0
+
+
+class _LoopState:
+    """What the stepping loop carries from block to block and leaves for error handling."""
+
+    def __init__(self):
+        self.plant = self.ctrl = None
+        self.command = 0.0
+        self.commands = None
+        self.t = 0.0
+        self.rows = 0
+        self.road_stop = -1
+        self.stop: str | None = None

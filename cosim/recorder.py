@@ -53,19 +53,36 @@ class Recorder:
         if self._n == len(self._chunk):
             self.flush()
 
+    def extend(self, block: np.ndarray) -> None:
+        """Add whole rows at once: ``block`` has ``time`` and the columns in order.
+
+        The rows are handed on at once (file, accumulators, memory) and copied if
+        kept, so the caller may reuse ``block``.
+        """
+        block = np.asarray(block, dtype=float)
+        if block.ndim != 2 or block.shape[1] != 1 + len(self.columns):
+            raise ValueError(f"A block of rows needs {1 + len(self.columns)} columns (time and "
+                             f"{len(self.columns)} signals); got shape {block.shape}.")
+        self.flush()
+        self._hand_on(block)
+
     def flush(self) -> None:
         """Hand the rows collected so far to the file, the accumulators and memory."""
         if self._n == 0:
             return
-        block = self._chunk[: self._n]
+        self._hand_on(self._chunk[: self._n])
+        self._n = 0  # every row is written whole before it is read again: no reset needed
+
+    def _hand_on(self, block: np.ndarray) -> None:
+        if len(block) == 0:
+            return
         if self._fh is not None:
             _write_block(self._fh, block)
         for acc in self.accumulators:
             acc.update(block[:, 0], block[:, 1:])
         if self.keep_in_memory:
             self._kept.append(block.copy())
-        self.rows_written += self._n
-        self._n = 0  # every row is written whole before it is read again: no reset needed
+        self.rows_written += len(block)
 
     def close(self) -> None:
         """Flush and close the file (safe to call twice)."""

@@ -115,6 +115,7 @@ class TableSlave(Fmi2Slave):
         self._causalities = {vr: v.causality.name for vr, v in self.vars.items()}
         self._custom = {vr for vr, v in self.vars.items() if v.name in self._custom_names}
         self._real_readers: dict = {}
+        self._real_writers: dict = {}
         self._phase = "instantiated"
         self._failure = ""
         self._start_time = 0.0
@@ -155,22 +156,12 @@ class TableSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
-            if self._phase != "stepping":
-                reason = (self._failure if self._phase == "failed" else
-                          f"doStep called in state {self._phase!r}; it is allowed only after "
-                          f"exitInitializationMode and before terminate")
-                self.log_error(f"{self.instance_name}: {reason}.")
-                return False
-            if not (math.isfinite(step_size) and step_size > 0):
-                self.log_error(f"{self.instance_name}: the step size must be a finite number > 0 s, "
-                               f"got {step_size!r}.")
-                return False
-            expected = self._expected_time
-            if not (math.isfinite(current_time)
-                    and abs(current_time - expected) <= self.TIME_TOLERANCE * step_size):
-                self.log_error(f"{self.instance_name}: doStep at communication point "
-                               f"{current_time!r} s, expected {expected!r} s (the previous "
-                               f"point plus its step).")
+            # One test for the usual case: stepping, 0 < h < inf, t at the expected point
+            # (NaN fails every comparison); the reasons are sorted out only on failure.
+            if not (self._phase == "stepping" and 0.0 < step_size < math.inf
+                    and abs(current_time - self._expected_time)
+                    <= self.TIME_TOLERANCE * step_size):
+                self.log_error(f"{self.instance_name}: {self._refusal(current_time, step_size)}")
                 return False
             if self.step(current_time, step_size) is False:
                 return False
@@ -180,6 +171,17 @@ class TableSlave(Fmi2Slave):
             self.log_error(f"{self.instance_name}: doStep at t = {current_time!r} s failed: "
                            f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
             return False
+
+    def _refusal(self, current_time: float, step_size: float) -> str:
+        """Why ``doStep(current_time, step_size)`` is refused."""
+        if self._phase != "stepping":
+            return (self._failure + "." if self._phase == "failed" else
+                    f"doStep called in state {self._phase!r}; it is allowed only after "
+                    f"exitInitializationMode and before terminate.")
+        if not (math.isfinite(step_size) and step_size > 0):
+            return f"the step size must be a finite number > 0 s, got {step_size!r}."
+        return (f"doStep at communication point {current_time!r} s, expected "
+                f"{self._expected_time!r} s (the previous point plus its step).")
 
     # -- FMU state -----------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
@@ -235,12 +237,19 @@ class TableSlave(Fmi2Slave):
         return getter()
 
     def set_real(self, vrs, values):
-        names = self._names
-        for vr, value in zip(vrs, values):
-            name = names.get(vr)
-            if name is None or self._types[vr] != "Real" or self._causalities[vr] == "output":
-                raise TypeError(f"Variable with valueReference={vr} is not a settable Real.")
+        key = tuple(vrs)
+        names = self._real_writers.get(key)
+        if names is None:
+            names = self._real_writers[key] = self._make_writer(key)
+        for name, value in zip(names, values):
             setattr(self, name, value)
+
+    def _make_writer(self, key) -> tuple[str, ...]:
+        for vr in key:
+            if (vr not in self._names or self._types[vr] != "Real"
+                    or self._causalities[vr] == "output"):
+                raise TypeError(f"Variable with valueReference={vr} is not a settable Real.")
+        return tuple(self._names[vr] for vr in key)
 
     def _make_reader(self, key):
         import operator

@@ -153,6 +153,11 @@ def derivatives(t: float, x: np.ndarray, u: tuple[float, float, float],
     ])
 
 
+#: Names of the measured quantities, in the order of :meth:`QuarterCar.output_values`.
+OUTPUT_NAMES = ("body_displacement", "body_velocity", "body_acceleration", "wheel_displacement",
+                "wheel_velocity", "suspension_stroke", "tire_force", "tire_load_ratio")
+
+
 class QuarterCar:
     """Fixed-step RK4 integration of the quarter car over communication steps.
 
@@ -230,25 +235,21 @@ class QuarterCar:
         self.road_height = z0 + v * h
 
     def outputs(self) -> dict[str, float]:
-        """Measured quantities at the current time, with the current inputs.
+        """Measured quantities at the current time, with the current inputs, by name.
 
         ``body_acceleration`` is :math:`\\dot x_2` evaluated with the force and
         road currently set, i.e. at the start of the next step.
         """
+        return dict(zip(OUTPUT_NAMES, self.output_values()))
+
+    def output_values(self) -> tuple[float, ...]:
+        """The values of :meth:`outputs` as a tuple, in the order of :data:`OUTPUT_NAMES`."""
         p = self.params
         x1, x2, x3, x4 = self.x1, self.x2, self.x3, self.x4
         _, body_acceleration, _, _ = self._rhs(x1, x2, x3, x4, self.road_height)
         tire_force = p.k_t * (x3 - self.road_height) + p.b_t * (x4 - self.road_velocity)
-        return {
-            "body_displacement": x1,
-            "body_velocity": x2,
-            "body_acceleration": body_acceleration,
-            "wheel_displacement": x3,
-            "wheel_velocity": x4,
-            "suspension_stroke": x1 - x3,
-            "tire_force": tire_force,
-            "tire_load_ratio": abs(tire_force) / self._static_load,
-        }
+        return (x1, x2, body_acceleration, x3, x4, x1 - x3, tire_force,
+                abs(tire_force) / self._static_load)
 
     def static_equilibrium(self, road_offset: float, force: float = 0.0) -> tuple[float, float]:
         """Analytic static equilibrium ``(x1, x3)`` for a constant road offset and force.

@@ -104,8 +104,10 @@ class QuarterCarPlant(TableSlave):
         return True
 
     def _copy_outputs(self) -> None:
-        for name, value in self.core.outputs().items():
-            setattr(self, name, value)
+        # In the order of fmu_plant.quarter_car.OUTPUT_NAMES, which is that of _OUTPUTS (tested).
+        (self.body_displacement, self.body_velocity, self.body_acceleration,
+         self.wheel_displacement, self.wheel_velocity, self.suspension_stroke,
+         self.tire_force, self.tire_load_ratio) = self.core.output_values()
 
     def step(self, current_time: float, step_size: float) -> bool:
         if not self._copy_inputs():

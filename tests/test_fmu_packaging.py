@@ -31,3 +31,14 @@ def test_no_build_leftovers_in_the_archive(fmus):
     for path in fmus.values():
         names = zipfile.ZipFile(path).namelist()
         assert not [n for n in names if "__pycache__" in n or n.endswith(".pyc")]
+
+
+def test_plant_outputs_are_declared_in_the_order_the_core_returns_them(plant_fmu):
+    """The plant slave unpacks QuarterCar.output_values() into its outputs in table order."""
+    from fmu_plant.quarter_car import OUTPUT_NAMES
+    from fmu_plant.quarter_car_plant_slave import QuarterCarPlant
+
+    assert tuple(v.name for v in QuarterCarPlant.VARIABLES if v.causality == "output") == \
+        OUTPUT_NAMES
+    md = read_model_description(str(plant_fmu))
+    assert tuple(v.name for v in md.modelVariables if v.causality == "output") == OUTPUT_NAMES

@@ -41,3 +41,25 @@ def test_recorder_flushes_every_row_on_close(tmp_path):
     assert data["a"].tolist() == list(range(30))
     # %.16g keeps 16 significant digits: within one unit in the last place.
     np.testing.assert_allclose(data["time"], np.arange(30) * 0.1, rtol=5e-16, atol=0)
+
+
+def test_recorder_blocks_and_rows_give_the_same_file(tmp_path):
+    rows = np.column_stack([np.arange(20) * 0.1, np.arange(20.0), -np.arange(20.0)])
+    by_row = Recorder(["a", "b"], csv_path=tmp_path / "rows.csv", chunk_rows=6)
+    for row in rows:
+        by_row.append(row[0], row[1:])
+    by_row.close()
+    by_block = Recorder(["a", "b"], csv_path=tmp_path / "blocks.csv", chunk_rows=6)
+    by_block.append(rows[0, 0], rows[0, 1:])  # a pending row is written before the block
+    by_block.extend(rows[1:13])
+    by_block.extend(rows[13:])
+    by_block.close()
+    assert (tmp_path / "rows.csv").read_text() == (tmp_path / "blocks.csv").read_text()
+    assert by_block.rows_written == 20
+    np.testing.assert_array_equal(by_block.arrays()[1]["b"], -np.arange(20.0))
+
+
+def test_recorder_refuses_a_block_of_the_wrong_width():
+    rec = Recorder(["a", "b"])
+    with pytest.raises(ValueError, match="needs 3 columns"):
+        rec.extend(np.zeros((4, 2)))
