@@ -1,13 +1,17 @@
 """Speed of one closed-loop run (finite-time law, 64 rules, tau = 40 ms, 1 ms step).
 
-Prints, all measured in this process:
+Prints, all measured in this process (best of 3 unless said otherwise):
 
 * wall time per simulated second of the full co-simulation (master + both FMUs), of the
   same cores in a plain Python loop without FMI (``cosim.plain_loop``), and their ratio;
-* a breakdown per step: controller core, plant core, FMI calls (fmpy + pythonfmu wrappers
-  + slave copying), master bookkeeping;
+* a breakdown per step, each part measured on its own: the controller core and the plant
+  core (alone, on the inputs of a real run), the six FMI calls of a step (the loop's call
+  sequence on the two FMUs without the master, minus the cores), and the master's
+  bookkeeping (the co-simulation minus that call sequence); plus the floor of those calls,
+  the same six calls on a do-nothing pythonfmu FMU with the controller's interface;
 * cost per step of the controller core as the FLS grows (3 inputs x 3, 4, 5, 7 centres);
-* wall time against simulated time (10 s, 100 s with --long) to show it is linear.
+* wall time against simulated time (2 s and 10 s; 10 s and 100 s with --long), to show
+  it is linear.
 
 Run: ``python benchmarks/cosim_speed.py [--long]``. Targets (2-core machine): the
 co-simulation at least 25x faster than real time and at most 1.5x the FMI-free loop.
@@ -19,17 +23,23 @@ import argparse
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from cosim.build import build_fmu
+from cosim.build import FmuSource, build_fmu, build_script
 from cosim.controllers import SCALAR_DIAGNOSTICS, make_controller
-from cosim.master import Experiment, ForceCommand, run
+from cosim.fmu_instance import FMUInstance
+from cosim.master import SENSOR_CONNECTIONS, Experiment, run
 from cosim.plain_loop import run_plain
 from cosim.roads import make_road
 from fmu_controller.core import AdaptiveSuspensionController
 from fmu_controller.parameters import ControllerParameters
 from fmu_plant.quarter_car import QuarterCar
+
+GAINS = {"Gamma": 80.0, "L": 0.06}
+SENSORS = [dst.split(".", 1)[1] for _, dst in SENSOR_CONNECTIONS]
+PLANT_INPUTS = ["road_height", "road_velocity", "actuator_force"]
 
 
 def best_of(fn, repeat=3):
@@ -41,6 +51,68 @@ def best_of(fn, repeat=3):
     return min(times)
 
 
+def build_null_fmu(out_dir) -> Path:
+    import null_slave  # noqa: PLC0415 - the script next to this one
+
+    source = FmuSource(model_identifier="NullSlave", module="null_slave",
+                       packages=("fmu_common",))
+    return build_script(Path(null_slave.__file__).resolve(), null_slave.NullSlave, source,
+                        out_dir, embed_paths=False)
+
+
+def call_sequence(plant_fmu, ctrl_fmu, n, h=1e-3):
+    """The master's six FMI calls per step on the two FMUs, with the plant's outputs fed to
+    the controller and the controller's command to the plant (no delay, no recording)."""
+    plant = FMUInstance(plant_fmu, "plant")
+    ctrl = FMUInstance(ctrl_fmu, "controller")
+    try:
+        plant.initialize(0.0, n * h, {})
+        ctrl.initialize(0.0, n * h, {"tau_nominal": 0.04, **GAINS})
+        outputs = SENSORS + [v for v in plant.names_with("output") if v not in SENSORS]
+        p = plant.real_port(PLANT_INPUTS, outputs)
+        c = ctrl.real_port(SENSORS, ["actuator_force", *SCALAR_DIAGNOSTICS])
+        buf = np.zeros(32)  # [road_h, road_v, force] [plant outputs] [controller outputs]
+        a = buf.ctypes.data
+        y, u = a + 3 * 8, a + 16 * 8
+        t0 = time.perf_counter()
+        for k in range(n):
+            t = k * h
+            p.set_raw(p.component, p.vr_in, 3, a)
+            c.set_raw(c.component, c.vr_in, 3, y)
+            p.step_raw(p.component, t, h, 1)
+            c.step_raw(c.component, t, h, 1)
+            c.get_raw(c.component, c.vr_out, c.n_out, u)
+            buf[2] = buf[16]
+            p.get_raw(p.component, p.vr_out, p.n_out, y)
+        return time.perf_counter() - t0
+    finally:
+        ctrl.free()
+        plant.free()
+
+
+def null_calls(null_fmu, n, h=1e-3):
+    """Two setReal of 3, two doStep, one getReal of 9 and one of 8 on a do-nothing FMU."""
+    inst = FMUInstance(null_fmu, "null")
+    try:
+        inst.initialize(0.0, 2 * n * h, {})
+        p = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(8)])
+        c = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(9)])
+        buf = np.zeros(32)
+        a = buf.ctypes.data
+        t0 = time.perf_counter()
+        for k in range(n):
+            t = 2 * k * h
+            p.set_raw(p.component, p.vr_in, 3, a)
+            c.set_raw(c.component, c.vr_in, 3, a)
+            p.step_raw(p.component, t, h, 1)
+            c.step_raw(c.component, t + h, h, 1)
+            c.get_raw(c.component, c.vr_out, 9, a)
+            p.get_raw(p.component, p.vr_out, 8, a)
+        return time.perf_counter() - t0
+    finally:
+        inst.free()
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--long", action="store_true", help="also time a 100 s run")
@@ -50,25 +122,29 @@ def main(argv=None):
     out = tempfile.mkdtemp(prefix="bench_fmus_")
     plant_fmu = build_fmu("QuarterCarPlant", out)
     ctrl_fmu = build_fmu("SuspensionController", out)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    null_fmu = build_null_fmu(out)
     road = make_road("rough-lane", duration=max(T, 100.0))
     exp = Experiment(road=road, stop_time=T)
-    controller = make_controller("ft", ctrl_fmu, 0.04, {"Gamma": 80.0, "L": 0.06})
-    params = ControllerParameters(Gamma=80.0, L=0.06)
+    controller = make_controller("ft", ctrl_fmu, 0.04, GAINS)
+    params = ControllerParameters(**GAINS)
     n = round(T / exp.step)
 
-    cosim = best_of(lambda: run(plant_fmu, exp, controller=controller, keep_in_memory=False,
-                                controller_outputs=SCALAR_DIAGNOSTICS))
+    def cosim_run():
+        return run(plant_fmu, exp, controller=controller, keep_in_memory=False,
+                   controller_outputs=SCALAR_DIAGNOSTICS)
+
+    assert cosim_run().success
+    cosim = best_of(cosim_run)
     plain = best_of(lambda: run_plain(exp, params))
-    passive = best_of(lambda: run(plant_fmu, exp, controller=ForceCommand.passive(),
-                                  keep_in_memory=False))
-    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of 3, {sys.version.split()[0]}")
-    print(f"  co-simulation (2 FMUs):   {cosim / T * 1e3:8.1f} ms per simulated s "
-          f"= {T / cosim:5.1f}x real time, {cosim / n * 1e6:6.1f} us/step")
+    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of 3, Python {sys.version.split()[0]}")
+    print(f"  co-simulation (2 FMUs):     {cosim / T * 1e3:6.1f} ms per simulated s "
+          f"= {T / cosim:5.1f}x real time, {cosim / n * 1e6:5.1f} us/step  (target >= 25x)")
     print(f"  plain Python loop (no FMI): {plain / T * 1e3:6.1f} ms per simulated s "
-          f"= {T / plain:5.1f}x real time, {plain / n * 1e6:6.1f} us/step")
+          f"= {T / plain:5.1f}x real time, {plain / n * 1e6:5.1f} us/step")
     print(f"  ratio co-simulation / plain loop: {cosim / plain:.2f} (target <= 1.5)")
 
-    # Breakdown: the cores timed alone on the inputs of a real run.
+    # The cores alone, on the inputs of a real run.
     ref = run_plain(exp, params)
     x1, x2, a = ref["body_displacement"], ref["body_velocity"], ref["body_acceleration"]
     ctrl = AdaptiveSuspensionController(params.replace(tau_nominal=0.041), step_size=1e-3)
@@ -86,21 +162,31 @@ def main(argv=None):
         for k in range(n):
             car.force = 100.0
             car.advance(1e-3)
-            car.outputs()
+            car.output_values()
 
-    t_ctrl = best_of(controller_core) / n * 1e6
-    t_plant = best_of(plant_core) / n * 1e6
-    t_total = cosim / n * 1e6
-    t_passive = passive / n * 1e6
-    # The passive run has the plant FMU and the master only: master + plant FMI + plant core.
-    t_master_plant_fmi = t_passive - t_plant
-    t_ctrl_fmi = t_total - t_passive - t_ctrl
+    us = 1e6 / n
+    t_ctrl = best_of(controller_core) * us
+    t_plant = best_of(plant_core) * us
+    t_calls = best_of(lambda: call_sequence(plant_fmu, ctrl_fmu, n)) * us
+    t_null = best_of(lambda: null_calls(null_fmu, n)) * us
+    t_total = cosim * us
+    t_plain = plain * us
     print("  breakdown per step (us):")
-    print(f"    controller core            {t_ctrl:6.1f}")
-    print(f"    plant core                 {t_plant:6.1f}")
-    print(f"    controller FMI calls+copy  {t_ctrl_fmi:6.1f}  (co-sim minus passive run minus core)")
-    print(f"    plant FMI + master         {t_master_plant_fmi:6.1f}  (passive run minus plant core)")
-    print(f"    total                      {t_total:6.1f}")
+    print(f"    controller core               {t_ctrl:6.1f}")
+    print(f"    plant core                    {t_plant:6.1f}")
+    print(f"    FMI calls (6 per step)        {t_calls - t_ctrl - t_plant:6.1f}  "
+          f"(the loop's call sequence {t_calls:.1f} minus the cores)")
+    print(f"      of which the floor          {t_null:6.1f}  "
+          f"(the same calls on a do-nothing pythonfmu FMU)")
+    print(f"    master bookkeeping            {t_total - t_calls:6.1f}  "
+          f"(co-simulation minus the call sequence)")
+    print(f"    total                         {t_total:6.1f}")
+    print(f"    plain loop bookkeeping        {t_plain - t_ctrl - t_plant:6.1f}  "
+          f"(plain loop minus the cores)")
+    overhead = t_total - t_plain
+    print(f"  the co-simulation costs {overhead:.1f} us/step more than the plain loop; a ratio "
+          f"<= 1.5 needs cores of at least {2 * overhead - (t_plain - t_ctrl - t_plant):.1f} "
+          f"us/step at this overhead")
 
     print("  controller core per step against the FLS size:")
     for m in (3, 4, 5, 7):
@@ -115,7 +201,7 @@ def main(argv=None):
 
         print(f"    {m} centres, {m ** 3:3d} rules: {best_of(loop) / 2000 * 1e6:6.1f} us/step")
 
-    print("  wall time against simulated time (co-simulation):")
+    print("  wall time against simulated time (co-simulation, one run each):")
     for seconds in ((10.0, 100.0) if args.long else (2.0, 10.0)):
         e = Experiment(road=road, stop_time=seconds)
         w = best_of(lambda: run(plant_fmu, e, controller=controller, keep_in_memory=False,

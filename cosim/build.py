@@ -161,11 +161,12 @@ def complete_model_description(fmu_path: Path, variables, source: FmuSource) -> 
     unknown = [u for u in units if u not in UNIT_BASE_EXPONENTS]
     if unknown:
         raise ConfigurationError(f"Units {unknown} have no entry in UNIT_BASE_EXPONENTS.")
-    unit_defs = ET.Element("UnitDefinitions")
-    for unit in units:
-        ET.SubElement(ET.SubElement(unit_defs, "Unit", name=unit), "BaseUnit",
-                      {k: str(e) for k, e in UNIT_BASE_EXPONENTS[unit].items()})
-    root.insert(list(root).index(cs) + 1, unit_defs)
+    if units:  # the schema requires at least one Unit in UnitDefinitions
+        unit_defs = ET.Element("UnitDefinitions")
+        for unit in units:
+            ET.SubElement(ET.SubElement(unit_defs, "Unit", name=unit), "BaseUnit",
+                          {k: str(e) for k, e in UNIT_BASE_EXPONENTS[unit].items()})
+        root.insert(list(root).index(cs) + 1, unit_defs)
 
     old = root.find("DefaultExperiment")
     if old is not None:

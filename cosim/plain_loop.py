@@ -13,7 +13,7 @@ import numpy as np
 
 from fmu_controller.core import AdaptiveSuspensionController
 from fmu_controller.parameters import ControllerParameters
-from fmu_plant.quarter_car import QuarterCar, QuarterCarParameters
+from fmu_plant.quarter_car import OUTPUT_NAMES, QuarterCar, QuarterCarParameters
 
 from .delay import DelayBuffer
 from .master import Experiment
@@ -36,27 +36,27 @@ def run_plain(experiment: Experiment, controller: ControllerParameters | None,
             dataclasses.replace(controller, tau_nominal=controller.tau_nominal
                                 + coupling_delay_steps * h), step_size=h, start_time=t0)
     buffer = DelayBuffer(experiment.delay, h)
-    z = experiment.road.height(t0 + np.arange(n + 1) * h)
-    car.road_height = float(z[0])
-    car.road_velocity = (float(z[1]) - float(z[0])) / h  # the inputs of the first step
-    y = car.outputs()
-    names = list(y)
-    rows = np.full((n + 1, len(names) + 2), np.nan)
+    z = np.asarray(experiment.road.height(t0 + np.arange(n + 1) * h), dtype=float).tolist()
+    car.road_height = z[0]
+    car.road_velocity = (z[1] - z[0]) / h  # the inputs of the first step
+    y = car.output_values()
+    i_x1, i_x2, i_a = (OUTPUT_NAMES.index(name) for name in
+                       ("body_displacement", "body_velocity", "body_acceleration"))
+    records = []
     command = 0.0
     for k in range(n + 1):
         delayed = buffer.push(command)
-        rows[k, :-2] = list(y.values())
-        rows[k, -2:] = (command, delayed)
+        records.append((*y, command, delayed))
         if k == n:
             break
-        car.force, car.road_height = delayed, float(z[k])
-        car.road_velocity = (float(z[k + 1]) - float(z[k])) / h
-        sensors = (y["body_displacement"], y["body_velocity"], y["body_acceleration"])
+        car.force, car.road_height = delayed, z[k]
+        car.road_velocity = (z[k + 1] - z[k]) / h
         car.advance(h)
         if ctrl is not None:
-            command = ctrl.step(*sensors, h)
-        y = car.outputs()
+            command = ctrl.step(y[i_x1], y[i_x2], y[i_a], h)
+        y = car.output_values()
+    rows = np.array(records, dtype=float)
     out = {"time": t0 + np.arange(n + 1) * h}
-    out.update({name: rows[:, i] for i, name in enumerate([*names, "actuator_force",
+    out.update({name: rows[:, i] for i, name in enumerate([*OUTPUT_NAMES, "actuator_force",
                                                             "actuator_force_delayed"])})
     return out

@@ -203,6 +203,8 @@ class SuspensionController(TableSlave):
         self.core = AdaptiveSuspensionController(
             self.params.replace(tau_nominal=compensator_delay), step_size=step_size,
             start_time=self._start_time)
+        m = min(N_WEIGHT_OUTPUTS, self.core.n_rules)
+        self._weights_shown, self._weights_of_core = self._weights[:m], self.core.W_hat[:m]
 
     def step(self, current_time: float, step_size: float) -> bool:
         x = (self.body_displacement, self.body_velocity, self.body_acceleration)
@@ -221,8 +223,7 @@ class SuspensionController(TableSlave):
         self.regression_target = core.V
         self.W_norm, self.O_norm = core.W_norm, core.O_norm
         self.lambda_min_H = core.lambda_min_H
-        m = min(N_WEIGHT_OUTPUTS, core.n_rules)
-        self._weights[:m] = core.W_hat[:m]
+        np.copyto(self._weights_shown, self._weights_of_core)  # held if a later step fails
         return True
 
     # -- FMU state ---------------------------------------------------------------------
