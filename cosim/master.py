@@ -431,51 +431,55 @@ class _Loop:
         else:
             commands = state.commands
         command, road_stop = state.command, state.road_stop
-        for i in range(m):
-            k = k0 + i
-            state.t = t = t0 + k * h
-            j, address = i * width, base + i * row_bytes
-            if interrupt.raised:
-                state.rows, state.command = i, command
-                raise KeyboardInterrupt
-            cell[j + FORCE] = command
-            if not (abs(cell[j + X1]) <= limit and abs(cell[j + STROKE]) <= limit):
-                state.rows, state.stop = i + 1, "diverged"
-                return False
-            delayed = push(command)
-            cell[j + DELAYED] = delayed
-            if k == n_steps:
-                state.rows = i + 1
-                return True
-            if k == road_stop:
-                state.rows, state.stop = i + 1, "road"
-                return False
-            state.rows = i + 1  # from here on a failure keeps this row (its inputs are set)
-            status = p_set(p_comp, p_vr_in, 3, address + road_offset)
-            if status > 1:
-                plant.check("setReal", status, t)
-            if closed:
-                status = c_set(c_comp, c_vr_in, 3, address + sensor_offset)
+        i = 0
+        try:
+            for i in range(m):
+                k = k0 + i
+                t = t0 + k * h
+                j, address = i * width, base + i * row_bytes
+                if interrupt.raised:
+                    state.rows, state.t = i, t
+                    raise KeyboardInterrupt
+                cell[j + FORCE] = command
+                if not (abs(cell[j + X1]) <= limit and abs(cell[j + STROKE]) <= limit):
+                    state.rows, state.stop = i + 1, "diverged"
+                    return False
+                delayed = push(command)
+                cell[j + DELAYED] = delayed
+                if k == n_steps:
+                    state.rows = i + 1
+                    return True
+                if k == road_stop:
+                    state.rows, state.stop = i + 1, "road"
+                    return False
+                # From here on a failure keeps this row: its inputs are set (except below).
+                status = p_set(p_comp, p_vr_in, 3, address + road_offset)
                 if status > 1:
-                    ctrl.check("setReal", status, t)
-            status = p_step(p_comp, t, h, 1)
-            if status > 1:
-                plant.check("doStep", status, t)
-            if closed:
-                status = c_step(c_comp, t, h, 1)
+                    plant.check("setReal", status, t)
+                if closed:
+                    status = c_set(c_comp, c_vr_in, 3, address + sensor_offset)
+                    if status > 1:
+                        ctrl.check("setReal", status, t)
+                status = p_step(p_comp, t, h, 1)
                 if status > 1:
-                    ctrl.check("doStep", status, t)
-                status = c_get(c_comp, c_vr_out, c_n_out, address + next_offset)
+                    plant.check("doStep", status, t)
+                if closed:
+                    status = c_step(c_comp, t, h, 1)
+                    if status > 1:
+                        ctrl.check("doStep", status, t)
+                    status = c_get(c_comp, c_vr_out, c_n_out, address + next_offset)
+                    if status > 1:
+                        ctrl.check("getReal", status, t)
+                    command = cell[j + NEXT]
+                else:
+                    command = float(commands[i + 1])
+                status = p_get(p_comp, p_vr_out, p_n_out, address + row_bytes + sensor_offset)
                 if status > 1:
-                    ctrl.check("getReal", status, t)
-                command = cell[j + NEXT]
-            else:
-                command = float(commands[i + 1])
-            state.command = command
-            status = p_get(p_comp, p_vr_out, p_n_out, address + row_bytes + sensor_offset)
-            if status > 1:
-                plant.check("getReal", status, t + h)
-        state.command = command
+                    plant.check("getReal", status, t + h)
+        except FMUStepError:
+            state.rows, state.t = i + 1, t0 + (k0 + i) * h
+            raise
+        state.rows, state.command = m, command
         return False
 
     def _hand_on(self, block, recorder: Recorder, state: "_LoopState", status: dict) -> None:
