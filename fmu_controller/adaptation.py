@@ -32,26 +32,49 @@ that removes the outward radial component on the boundary; the two agree to
 so :math:`\mathcal M` is continuous and zero at :math:`\mathcal O = 0`.
 
 Implementation: :math:`\mathcal H` and :math:`\mathcal G` are kept as blocks of one
-augmented symmetric matrix :math:`A = [[\mathcal H, \mathcal G], [\mathcal G^T, q]]`,
-advanced by one scaling and one rank-one update with
-:math:`z = \sqrt{c}\,[\Phi_f; \mathcal V]`, :math:`c = (1 - e^{-\ell h})/\ell`
-(:math:`q = \int e^{-\ell(t-\lambda)}\mathcal V^2 d\lambda` comes for free). Then
+augmented symmetric matrix :math:`A = [[\mathcal H, \mathcal G], [\mathcal G^T, q]]`
+(:math:`q = \int e^{-\ell(t-\lambda)}\mathcal V^2 d\lambda` comes for free), so that
 :math:`\mathcal O = [\mathcal H, \mathcal G]\,[\hat W; -1]` is one matrix-vector product.
-Since :math:`z_i z_j = z_j z_i` exactly, :math:`\mathcal H` stays bitwise symmetric.
+
+Scaled representation: :math:`A = s B`. Each step multiplies the scalar :math:`s` by
+:math:`e^{-\ell h}` and adds one rank-one term to :math:`B`,
+:math:`B \mathrel{+}= z z^T` with :math:`z = \sqrt{c/s}\,[\Phi_f; \mathcal V]`,
+:math:`c = (1 - e^{-\ell h})/\ell`: the same :math:`A_k = e^{-\ell h} A_{k-1} + c\,
+[\Phi_f; \mathcal V][\Phi_f; \mathcal V]^T`, without the pass that scales all of
+:math:`A` (a third of the step's work on the 65 x 65 matrix). :math:`s` enters the
+coefficients of (31) instead (:math:`\mathcal O = s\,O_B`, :math:`\mathcal H\mathcal O =
+s^2 B_H O_B`, :math:`|\mathcal O| = s|O_B|`), and :math:`B` is renormalised
+(:math:`B \leftarrow sB`, :math:`s \leftarrow 1`) when :math:`s` falls below
+:data:`RENORMALISE_BELOW`, so :math:`B` stays far from overflow. Since
+:math:`z_i z_j = z_j z_i` exactly, :math:`B`, and :math:`\mathcal H = s B_H`, stay bitwise
+symmetric. :attr:`H`, :attr:`G` and :attr:`O` return the true values; the state holds
+them and the scaled representation itself, which loading restores exactly, so a restored
+run continues bitwise like the saved one and taking a state changes nothing.
+
+For arrays of 65 elements the Python-level overhead of a numpy call is most of its cost:
+products are bound ``ndarray.dot`` methods of fixed buffers (no ``__array_function__``
+dispatch as in ``np.dot``), outputs are passed positionally, and the scalar coefficients go
+into their buffer with one ``struct.pack_into``.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 
 from .filters import forgetting_coefficients
 from .parameters import ADAPTIVE_LAWS, ControllerParameters
 
-__all__ = ["FiniteTimeEstimator"]
+__all__ = ["FiniteTimeEstimator", "RENORMALISE_BELOW"]
 
 _PHI, _O, _HO, _W = range(4)  # rows of the stacked update operands
+_pack_coefficients = struct.Struct("4d").pack_into  # native doubles = float64
+
+RENORMALISE_BELOW = 1e-20
+"""The scale s of H = s B is folded into B when it falls below this (every 46 s of simulated
+time at ell = 1 1/s): B, O_B stay within 1e20 of the true values, far from overflow."""
 
 
 class FiniteTimeEstimator:
@@ -95,25 +118,37 @@ class FiniteTimeEstimator:
         self.W_max, self.O_epsilon = float(W_max), float(O_epsilon)
         self._W_initial = np.broadcast_to(np.asarray(W_initial, dtype=float),
                                           (self.n_rules,)).copy()
-        self._decay, weight = forgetting_coefficients(self.ell, self.step_size)
-        self._sqrt_weight = math.sqrt(weight)
+        self._decay, self._weight = forgetting_coefficients(self.ell, self.step_size)
         self._h_Gamma = self.step_size * self.Gamma
 
         n = self.n_rules
-        self._A = np.zeros((n + 1, n + 1))  # [[H, G], [G^T, q]]
-        self._H, self._G, self._HG = self._A[:n, :n], self._A[:n, n], self._A[:n, :]
-        self._z = np.zeros(n + 1)  # sqrt(c) [Phi_f; V]
+        # B = [[B_H, B_G], [B_G^T, B_q]] with [[H, G], [G^T, q]] = scale * B (see above).
+        self._B = np.zeros((n + 1, n + 1))
+        self._B_H, self._B_G, self._B_HG = self._B[:n, :n], self._B[:n, n], self._B[:n, :]
+        self._scale = 1.0
+        self._z = np.zeros(n + 1)  # sqrt(c / scale) [Phi_f; V]
+        self._z_head, self._z_items = self._z[:n], memoryview(self._z)
+        # sqrt(c / scale) in a 0-d array: numpy converts a Python float operand every call
+        self._root = np.zeros(())
+        self._root_item = memoryview(self._root)
         self._z_column, self._z_row = self._z.reshape(n + 1, 1), self._z.reshape(1, n + 1)
         self._rank_one = np.zeros((n + 1, n + 1))
-        # Rows [Phi, O, HO, W_hat] combined in one dot product; column n holds the -1 of
-        # [W_hat; -1] in the W_hat row and zeros elsewhere.
+        # Rows [Phi, O_B, H_B O_B, W_hat] combined in one dot product; column n holds the
+        # -1 of [W_hat; -1] in the W_hat row and zeros elsewhere. O = O_scale * O_B, with
+        # O_scale the scale at the last compute (O_B = [B_H, B_G] [W_hat; -1]).
         self._rows = np.zeros((4, n + 1))
-        self._W_augmented = self._rows[_W]
-        self._Phi, self._O, self._HO, self._W_hat = (self._rows[i, :n]
-                                                     for i in (_PHI, _O, _HO, _W))
+        self._W_augmented, self._O_B_augmented = self._rows[_W], self._rows[_O]
+        self._Phi, self._O_B, self._HO_B, self._W_hat = (self._rows[i, :n]
+                                                         for i in (_PHI, _O, _HO, _W))
+        self._O_scale = 1.0
         self._operands = self._rows[:, :n]
         self._coefficients = np.zeros(4)
+        self._coefficient_bytes = memoryview(self._coefficients).cast("B")
         self._increment = np.zeros(n)
+        # Bound ndarray.dot methods (they skip the __array_function__ dispatch of np.dot).
+        self._outer = self._z_column.dot  # (z_column).dot(z_row, out)
+        self._B_HG_dot = self._B_HG.dot
+        self._combine = self._coefficients.dot
         self.O_norm = 0.0
         self.lambda_min_H = 0.0
         self._W_hat_view = self._W_hat.view()
@@ -136,48 +171,64 @@ class FiniteTimeEstimator:
 
     @property
     def H(self) -> np.ndarray:
-        """Auxiliary matrix H (28), a view into the augmented matrix (do not modify)."""
-        return self._H
+        """Auxiliary matrix H (28) (a new array)."""
+        return self._B_H * self._scale
 
     @property
     def G(self) -> np.ndarray:
-        """Auxiliary vector G (28), a strided view into the augmented matrix (do not modify)."""
-        return self._G
+        """Auxiliary vector G (28) (a new array)."""
+        return self._B_G * self._scale
 
     @property
     def O(self) -> np.ndarray:  # noqa: E743 - the paper's symbol
-        """O = H W_hat - G (28) as computed by the last :meth:`compute_O`."""
-        return self._O
+        """O = H W_hat - G (28) as computed by the last :meth:`compute_O` (a new array)."""
+        return self._O_B * self._O_scale
 
     @property
     def W_norm(self) -> float:
-        """Euclidean norm of W_hat."""
-        return math.sqrt(float(np.dot(self._W_hat, self._W_hat)))
+        """Euclidean norm of W_hat (the projection test of :meth:`update` computes it)."""
+        if self._W_norm is None:
+            self._W_norm = math.sqrt(float(self._W_hat.dot(self._W_hat)))
+        return self._W_norm
 
     # --- the algorithm --------------------------------------------------------------------
     def reset(self) -> None:
         """Return to H = 0, G = 0, W_hat = W_hat(0)."""
-        self._A.fill(0.0)
+        self._B.fill(0.0)
+        self._scale = self._O_scale = 1.0
         self._rows.fill(0.0)
         self._W_hat[:] = self._W_initial
+        self._W_norm = None
         self._W_augmented[self.n_rules] = -1.0
         self.O_norm = 0.0
         self.lambda_min_H = 0.0
 
     def accumulate(self, Phi_f: np.ndarray, V: float) -> None:
         """Advance H and G (28) over one step with Phi_f and V held."""
-        n, z = self.n_rules, self._z
-        np.multiply(Phi_f, self._sqrt_weight, out=z[:n])
-        z[n] = self._sqrt_weight * V
-        np.multiply(self._A, self._decay, out=self._A)
-        np.dot(self._z_column, self._z_row, out=self._rank_one)
-        np.add(self._A, self._rank_one, out=self._A)
+        B = self._B
+        scale = self._scale * self._decay  # H, G and q decay (exactly for held Phi_f, V)
+        if scale < RENORMALISE_BELOW:
+            np.multiply(B, scale, B)
+            scale = 1.0
+        self._scale = scale
+        root = math.sqrt(self._weight / scale)
+        self._root_item[()] = root
+        np.multiply(Phi_f, self._root, self._z_head)
+        self._z_items[self.n_rules] = root * V
+        self._outer(self._z_row, self._rank_one)  # (c / scale) [Phi_f; V] [Phi_f; V]^T
+        np.add(B, self._rank_one, B)
+
+    def _compute_O_B(self) -> None:
+        """O_B = [B_H, B_G] [W_hat; -1], so that O = scale O_B (28), and |O|."""
+        O_B, scale = self._O_B, self._scale
+        self._B_HG_dot(self._W_augmented, O_B)
+        self._O_scale = scale
+        self.O_norm = scale * math.sqrt(O_B.dot(O_B))
 
     def compute_O(self) -> np.ndarray:
-        """Compute O = H W_hat - G (28) and its norm; returns the internal buffer."""
-        np.dot(self._HG, self._W_augmented, out=self._O)
-        self.O_norm = math.sqrt(float(np.dot(self._O, self._O)))
-        return self._O
+        """Compute O = H W_hat - G (28) and its norm; returns O (a new array)."""
+        self._compute_O_B()
+        return self.O
 
     def update(self, Phi: np.ndarray, r: float) -> None:
         """Compute O, then advance W_hat by one Euler step of the selected law (31).
@@ -189,68 +240,92 @@ class FiniteTimeEstimator:
         r : float
             Error signal r(t_k) (15) [m/s^2].
         """
-        self.compute_O()
+        O_B, scale = self._O_B, self._scale  # compute_O, inlined
+        self._B_HG_dot(self._W_augmented, O_B)
+        self._O_scale = scale
+        O_norm = self.O_norm = scale * math.sqrt(O_B.dot(O_B))
         law = self.law
         if law == "frozen":
             return
         if Phi is not self._Phi:
-            self._Phi[:] = Phi
-        c = self._coefficients
+            np.copyto(self._Phi, Phi)
         h_Gamma = self._h_Gamma
-        c[_PHI] = h_Gamma * r  # the gradient term Gamma Phi r, common to all laws
+        c_Phi = h_Gamma * r  # the gradient term Gamma Phi r, common to all laws
         if law == "ft":  # (31)-(32): -Gamma M = -Gamma L (O + H O / |O|)
-            np.dot(self._HG, self._rows[_O], out=self._HO)  # [H, G] [O; 0] = H O
-            c[_O] = -h_Gamma * self.L
-            c[_HO] = -h_Gamma * self.L / max(self.O_norm, self.O_epsilon)
-            c[_W] = 0.0
+            self._B_HG_dot(self._O_B_augmented, self._HO_B)  # [B_H, B_G] [O_B; 0]
+            c_O = -h_Gamma * self.L * scale  # O = scale O_B, H O = scale^2 B_H O_B
+            c_HO = -h_Gamma * self.L * scale * scale / max(O_norm, self.O_epsilon)
+            c_W = 0.0
         else:
-            c[_O] = c[_HO] = 0.0
+            c_O = c_HO = 0.0
             if law == "emod":
-                c[_W] = -h_Gamma * self.nu * abs(r)
+                c_W = -h_Gamma * self.nu * abs(r)
             elif law == "sigma":
-                c[_W] = -h_Gamma * self.sigma_m
+                c_W = -h_Gamma * self.sigma_m
             else:  # "gradient"
-                c[_W] = 0.0
-        np.dot(c, self._operands, out=self._increment)
-        np.add(self._W_hat, self._increment, out=self._W_hat)
+                c_W = 0.0
+        _pack_coefficients(self._coefficient_bytes, 0, c_Phi, c_O, c_HO, c_W)
+        W_hat = self._W_hat
+        self._combine(self._operands, self._increment)
+        np.add(W_hat, self._increment, W_hat)
+        self._W_norm = None
         if self.W_max < math.inf:
-            squared_norm = float(np.dot(self._W_hat, self._W_hat))
+            squared_norm = float(W_hat.dot(W_hat))
             if squared_norm > self.W_max * self.W_max:
-                np.multiply(self._W_hat, self.W_max / math.sqrt(squared_norm),
-                            out=self._W_hat)
+                np.multiply(W_hat, self.W_max / math.sqrt(squared_norm), W_hat)
+            else:
+                self._W_norm = math.sqrt(squared_norm)
 
     def leakage(self) -> np.ndarray:
         """The finite-time leakage M (32) at the current O (a new array)."""
-        HO = self._H @ self._O
-        return self.L * self._O + self.L * HO / max(self.O_norm, self.O_epsilon)
+        O = self.O
+        HO = self.H @ O
+        return self.L * O + self.L * HO / max(self.O_norm, self.O_epsilon)
 
     def refresh_lambda_min(self) -> float:
         """Evaluate and hold lambda_min(H) (PE monitor of Remark 5)."""
-        self.lambda_min_H = float(np.linalg.eigvalsh(self._H)[0])
+        self.lambda_min_H = self._scale * float(np.linalg.eigvalsh(self._B_H)[0])
         return self.lambda_min_H
 
     # --- state ----------------------------------------------------------------------------
     def state_dict(self) -> dict:
-        """Copies of H, G, the corner q of the augmented matrix, W_hat, O and held scalars."""
-        n = self.n_rules
-        return {"H": self._H.copy(), "G": self._G.copy(), "V_energy": float(self._A[n, n]),
-                "W_hat": self._W_hat.copy(), "O": self._O.copy(), "O_norm": self.O_norm,
-                "lambda_min_H": self.lambda_min_H}
+        """Copies of H, G, the corner q of the augmented matrix, W_hat, O and held scalars
+        (the true values), and the scaled representation they come from (``B``, ``scale``,
+        ``O_B``, ``O_scale``), which :meth:`load_state_dict` restores exactly, so that a
+        restored run continues bitwise like this one. Taking a state changes nothing."""
+        n, scale = self.n_rules, self._scale
+        return {"H": self._B_H * scale, "G": self._B_G * scale,
+                "V_energy": float(self._B[n, n] * scale), "W_hat": self._W_hat.copy(),
+                "O": self._O_B * self._O_scale, "O_norm": self.O_norm,
+                "lambda_min_H": self.lambda_min_H,
+                "B": self._B.copy(), "scale": scale, "O_B": self._O_B.copy(),
+                "O_scale": self._O_scale}
 
     def load_state_dict(self, state: dict) -> None:
-        """Restore a state saved by :meth:`state_dict` (shapes must match)."""
+        """Restore a state saved by :meth:`state_dict` (shapes must match). Without the
+        scaled representation (a state written by hand) the true values are loaded."""
         n = self.n_rules
         arrays = {}
-        for key, shape in (("H", (n, n)), ("G", (n,)), ("W_hat", (n,)), ("O", (n,))):
+        for key, shape in (("H", (n, n)), ("G", (n,)), ("W_hat", (n,)), ("O", (n,)),
+                           ("B", (n + 1, n + 1)), ("O_B", (n,))):
+            if key not in state and key in ("B", "O_B"):
+                continue
             arrays[key] = np.asarray(state[key], dtype=float)
             if arrays[key].shape != shape:
                 raise ValueError(f"The saved {key} has shape {arrays[key].shape}; this "
                                  f"estimator needs {shape}.")
-        self._H[...] = arrays["H"]
-        self._G[...] = arrays["G"]
-        self._A[n, :n] = arrays["G"]
-        self._A[n, n] = float(state["V_energy"])
+        if "B" in arrays and "O_B" in arrays:
+            self._B[...] = arrays["B"]
+            self._O_B[...] = arrays["O_B"]
+            self._scale, self._O_scale = float(state["scale"]), float(state["O_scale"])
+        else:
+            self._scale = self._O_scale = 1.0
+            self._B_H[...] = arrays["H"]
+            self._B_G[...] = arrays["G"]
+            self._B[n, :n] = arrays["G"]
+            self._B[n, n] = float(state["V_energy"])
+            self._O_B[...] = arrays["O"]
         self._W_hat[...] = arrays["W_hat"]
-        self._O[...] = arrays["O"]
+        self._W_norm = None
         self.O_norm = float(state["O_norm"])
         self.lambda_min_H = float(state["lambda_min_H"])

@@ -58,6 +58,8 @@ STEP_SIZE_RELATIVE_TOLERANCE = 1e-9
 """A step size within this relative tolerance of the fixed one is accepted (FMI masters
 pass e.g. 0.0009999999999994458 for 1 ms)."""
 
+_isfinite, _isclose = math.isfinite, math.isclose
+
 _SCALAR_STATE = ("U", "r_f", "Ntilde_f", "S_f", "Udot_f", "e1", "S", "Sdot", "e_u", "U_tau",
                  "r", "Ntilde", "V", "Udot", "Udot_applied")
 
@@ -120,17 +122,34 @@ class AdaptiveSuspensionController:
         held = lowpass_coefficients(params.kappa, self.step_size, "zoh")  # Udot is held
         self._b1_held = held.b1
         self.pe_check_steps = max(1, round(params.pe_check_interval / self.step_size))
+        # the constants of step(), unpacked there in one go
+        self._step_constants = (self._K, self._Lambda, self._m_s, self._inv_m_s,
+                                self._feedback, self._inv_kappa, self._compensate,
+                                self._U_max, self._a, self._b0, self._b1, self._b1_held)
 
         self._basis = FuzzyBasis(params.fls_centres, params.fls_width,
                                  params.fls_input_scaling)
         self._estimator = FiniteTimeEstimator.from_parameters(params, self.step_size)
         self._history = OutputHistory(params.tau_nominal, self.step_size)
+        # Bound methods and views used by every step (no attribute lookups there).
+        self._evaluate, self._delayed = self._basis.evaluate, self._history.delayed
+        self._push = self._history.push
+        self._accumulate, self._update = self._estimator.accumulate, self._estimator.update
+        self._refresh_lambda_min = self._estimator.refresh_lambda_min
         n = self.n_rules
-        # Rows [Phi_f, Phi_{k-1}, Phi_k]: the filter (26) of Phi is one dot product.
-        self._Phi_stack = np.zeros((3, n))
-        self._Phi_f, self._Phi_prev, self._Phi = self._Phi_stack
-        self._Phi_filter = np.array([self._a, self._b1, self._b0])
-        self._Phi_f_next = np.zeros(n)
+        # The filter (26) of Phi is one dot product [a, b1, b0] . [Phi_f, Phi_{k-1}, Phi_k]
+        # over three consecutive rows of a four-row array, written into the fourth: no
+        # copies. The rows take turns with the parity of k:
+        #   even k: Phi_f row 0, Phi_{k-1} row 1, Phi_k row 2 -> new Phi_f row 3;
+        #   odd k:  Phi_k row 1, Phi_{k-1} row 2, Phi_f row 3 -> new Phi_f row 0.
+        self._Phi_rows = np.zeros((4, n))
+        rows = self._Phi_rows
+        a, b0, b1 = self._a, self._b0, self._b1
+        # per parity: (Phi_k, filter coefficients' bound dot method, filter inputs,
+        # Phi_f before, Phi_f after)
+        self._Phi_turns = ((rows[2], np.array([a, b1, b0]).dot, rows[0:3], rows[0], rows[3]),
+                           (rows[1], np.array([b0, b1, a]).dot, rows[1:4], rows[3], rows[0]))
+        self._W_hat_dot = self._estimator.W_hat.dot
         self.reset()
 
     # --- read-only quantities -------------------------------------------------------------
@@ -184,13 +203,15 @@ class AdaptiveSuspensionController:
 
     @property
     def Phi(self) -> np.ndarray:
-        """Regressor Phi of the last step (internal buffer; do not modify)."""
-        return self._Phi_prev
+        """Regressor Phi of the last step (internal buffer, one of two that the steps use in
+        turn: copy it to keep it; do not modify)."""
+        return self._Phi_turns[(self._k - 1) % 2][0]
 
     @property
     def Phi_f(self) -> np.ndarray:
-        """Filtered regressor Phi_f (26) at the last step (internal buffer)."""
-        return self._Phi_f
+        """Filtered regressor Phi_f (26) at the last step (internal buffer, one of two that
+        the steps use in turn)."""
+        return self._Phi_turns[(self._k - 1) % 2][4]
 
     @property
     def estimator(self) -> FiniteTimeEstimator:
@@ -226,63 +247,66 @@ class AdaptiveSuspensionController:
             A non-finite value arose inside the step (state no longer meaningful).
         """
         h = self.step_size
-        if step_size is not None and not math.isclose(
+        if step_size is not None and step_size != h and not _isclose(
                 step_size, h, rel_tol=STEP_SIZE_RELATIVE_TOLERANCE, abs_tol=0.0):
             raise ControllerStepError(f"The step size {step_size!r} s differs from the "
                                       f"fixed step size {h!r} s given at construction.")
-        if not (math.isfinite(x1) and math.isfinite(x2) and math.isfinite(x2dot)):
+        # Python floats: numpy scalars (e.g. items of a measurement array) would make every
+        # scalar operation below several times slower, with the same IEEE results.
+        x1, x2, x2dot = float(x1), float(x2), float(x2dot)
+        if not (_isfinite(x1) and _isfinite(x2) and _isfinite(x2dot)):
             raise ControllerStepError(f"Measurements must be finite; got x1 = {x1!r}, "
                                       f"x2 = {x2!r}, x2dot = {x2dot!r} at t = {self.time!r}.")
-        K, Lambda, inv_m_s = self._K, self._Lambda, self._inv_m_s
-        U = self._U
+        (K, Lambda, m_s, inv_m_s, feedback, inv_kappa, compensate, U_max, a, b0, b1,
+         b1_held) = self._step_constants
+        U, k = self._U, self._k
         e1 = x1                                       # (12)
         S = K * e1 + x2                               # (13), e1dot = x2
         Sdot = K * x2 + x2dot
-        U_tau = self._history.delayed()
-        e_u = (U - U_tau) * inv_m_s if self._compensate else 0.0  # (14)
+        U_tau = self._delayed()
+        e_u = (U - U_tau) * inv_m_s if compensate else 0.0  # (14)
         r = Sdot + Lambda * S + e_u                   # (15)
         Ntilde = K * x2dot + Lambda * Sdot + S + r    # (19)
+        Phi, Phi_filter_dot, Phi_filter_inputs, Phi_f_before, Phi_f = self._Phi_turns[k % 2]
         fls_inputs = self._fls_inputs((x1, x2, x2dot, S, Sdot))  # order of FLS_INPUT_SIGNALS
-        Phi = self._basis.evaluate(fls_inputs, out=self._Phi)  # (7)-(9)
+        self._evaluate(fls_inputs, Phi)               # (7)-(9)
 
-        estimator = self._estimator
-        first = self._k == 0
-        if not first:  # filters (26) from t_{k-1} to t_k
-            a, b0, b1 = self._a, self._b0, self._b1
-            self._r_f = a * self._r_f + b0 * r + b1 * self._r
-            self._Ntilde_f = a * self._Ntilde_f + b0 * Ntilde + b1 * self._Ntilde
-            self._S_f = a * self._S_f + b0 * S + b1 * self._S
-            self._Udot_f = a * self._Udot_f + self._b1_held * self._Udot_applied
-            np.dot(self._Phi_filter, self._Phi_stack, out=self._Phi_f_next)
-            self._Phi_f[:] = self._Phi_f_next
-        r_f = self._r_f
-        V = ((r - r_f) * self._inv_kappa - self._Ntilde_f - self._Udot_f * inv_m_s
-             + self._S_f + r_f)                        # (28)
-        if not first:
-            estimator.accumulate(self._Phi_f, V)      # (28), H and G to t_k
+        r_f, Ntilde_f, S_f, Udot_f = self._r_f, self._Ntilde_f, self._S_f, self._Udot_f
+        if k:  # filters (26) from t_{k-1} to t_k
+            r_f = a * r_f + b0 * r + b1 * self._r
+            Ntilde_f = a * Ntilde_f + b0 * Ntilde + b1 * self._Ntilde
+            S_f = a * S_f + b0 * S + b1 * self._S
+            Udot_f = a * Udot_f + b1_held * self._Udot_applied
+            Phi_filter_dot(Phi_filter_inputs, Phi_f)
+        else:  # Phi_f stays (0 after reset), but moves to its row for the next step
+            np.copyto(Phi_f, Phi_f_before)
+        V = (r - r_f) * inv_kappa - Ntilde_f - Udot_f * inv_m_s + S_f + r_f  # (28)
+        if k:
+            self._accumulate(Phi_f, V)                # (28), H and G to t_k
 
-        Udot = -self._m_s * (float(np.dot(estimator.W_hat, Phi)) + self._feedback * r)  # (24)
-        estimator.update(Phi, r)                      # (31)-(32), W_hat to t_{k+1}
-        if self._k % self.pe_check_steps == 0:
-            estimator.refresh_lambda_min()
+        Udot = -m_s * (float(self._W_hat_dot(Phi)) + feedback * r)  # (24)
+        self._update(Phi, r)                          # (31)-(32), W_hat to t_{k+1}
+        if k % self.pe_check_steps == 0:
+            self._refresh_lambda_min()
 
         U_next = U + h * Udot                         # (23), exact for Udot held
         Udot_applied, saturated = Udot, False
-        if U_next > self._U_max or U_next < -self._U_max:  # conditional integration
-            U_next = math.copysign(self._U_max, U_next)
+        if U_next > U_max or U_next < -U_max:         # conditional integration
+            U_next = math.copysign(U_max, U_next)
             Udot_applied, saturated = (U_next - U) / h, True
 
+        self._r_f, self._Ntilde_f, self._S_f, self._Udot_f = r_f, Ntilde_f, S_f, Udot_f
         self._e1, self._S, self._Sdot, self._e_u, self._U_tau = e1, S, Sdot, e_u, U_tau
         self._r, self._Ntilde, self._V, self._Udot = r, Ntilde, V, Udot
         self._Udot_applied, self._saturated = Udot_applied, saturated
-        self._Phi_prev[:] = Phi
         self._U = U_next
-        self._history.push(U_next)
-        self._k += 1
-        if not (math.isfinite(U_next) and math.isfinite(estimator.O_norm)):
+        self._push(U_next)
+        self._k = k + 1
+        O_norm = self._estimator.O_norm
+        if not (_isfinite(U_next) and _isfinite(O_norm)):
             raise ControllerDivergenceError(f"The controller produced a non-finite value at "
                                             f"t = {self.time!r}: U = {U_next!r}, "
-                                            f"|O| = {estimator.O_norm!r}.")
+                                            f"|O| = {O_norm!r}.")
         return U_next
 
     # --- state ----------------------------------------------------------------------------
@@ -292,7 +316,7 @@ class AdaptiveSuspensionController:
         for name in _SCALAR_STATE:
             setattr(self, "_" + name, 0.0)
         self._saturated = False
-        self._Phi_stack.fill(0.0)
+        self._Phi_rows.fill(0.0)
         self._estimator.reset()
         self._history.reset()
 
@@ -302,14 +326,15 @@ class AdaptiveSuspensionController:
         Keys: ``step``, ``step_size``, ``n_rules``, the scalars ``U, r_f, Ntilde_f, S_f,
         Udot_f, e1, S, Sdot, e_u, U_tau, r, Ntilde, V, Udot, Udot_applied``, ``saturated``,
         the arrays ``Phi_f, Phi, H, G, W_hat, O, U_history``, ``U_history_head``,
-        ``O_norm`` and ``lambda_min_H``. ``r, Ntilde, S, Phi, Udot_applied`` are also the
-        previous samples the filters need.
+        ``O_norm`` and ``lambda_min_H``, and the estimator's scaled representation ``B,
+        scale, O_B, O_scale`` (see :mod:`fmu_controller.adaptation`). ``r, Ntilde, S, Phi,
+        Udot_applied`` are also the previous samples the filters need.
         """
         state = {"step": self._k, "step_size": self.step_size, "n_rules": self.n_rules}
         state.update({name: float(getattr(self, "_" + name)) for name in _SCALAR_STATE})
         state["saturated"] = bool(self._saturated)
-        state["Phi_f"] = self._Phi_f.copy()
-        state["Phi"] = self._Phi_prev.copy()
+        state["Phi_f"] = self.Phi_f.copy()
+        state["Phi"] = self.Phi.copy()
         state.update(self._estimator.state_dict())
         state["U_history"], state["U_history_head"] = self._history.state()
         return state
@@ -335,9 +360,9 @@ class AdaptiveSuspensionController:
                                  f"controller needs ({self.n_rules},).")
         self._estimator.load_state_dict(state)
         self._history.load_state(state["U_history"], state["U_history_head"])
-        np.copyto(self._Phi_f, np.asarray(state["Phi_f"], dtype=float))
-        np.copyto(self._Phi_prev, np.asarray(state["Phi"], dtype=float))
+        self._k = int(state["step"])  # Phi and Phi_f go into the rows of step k - 1
+        np.copyto(self.Phi_f, np.asarray(state["Phi_f"], dtype=float))
+        np.copyto(self.Phi, np.asarray(state["Phi"], dtype=float))
         for name in _SCALAR_STATE:
             setattr(self, "_" + name, float(state[name]))
         self._saturated = bool(state["saturated"])
-        self._k = int(state["step"])

@@ -15,13 +15,19 @@ step instants and linear interpolation between stored samples is exact. With
 
 i.e. the history before the start is :math:`U = U(0) = 0`, as (23) gives :math:`U(0) = 0`.
 A delay within :math:`10^{-9}` relative of a whole number of steps is treated as whole
-(so 0.04 s / 0.001 s is 40 steps, not 39 + 0.9999999999999996). The ring buffer holds the
-:math:`n + 2` newest samples.
+(so 0.04 s / 0.001 s is 40 steps, not 39 + 0.9999999999999996). The buffer holds the
+:math:`n + 2` newest samples, oldest first, in a ``collections.deque`` with that maximum
+length: appending drops the oldest sample, :math:`U_{k-n}` and :math:`U_{k-n-1}` are always
+at positions 1 and 0, and no index arithmetic runs per step. Its saved state uses the ring
+buffer convention (samples and the index of the newest one).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
+from collections import deque
 
 import numpy as np
 
@@ -32,7 +38,7 @@ WHOLE_STEP_TOLERANCE = 1e-9
 
 
 class OutputHistory:
-    """Ring buffer of U at the step instants with linearly interpolated delayed reads.
+    """The newest U samples at the step instants with linearly interpolated delayed reads.
 
     Parameters
     ----------
@@ -55,44 +61,49 @@ class OutputHistory:
             self.whole_steps = int(math.floor(steps))
             self.fraction = steps - self.whole_steps
         self.size = self.whole_steps + 2
-        self._values = [0.0] * self.size
-        self._head = 0  # index of the newest sample U_k
+        # values[-1] = U_k, values[1] = U_{k-n}, values[0] = U_{k-n-1}; always this object
+        self._values = deque(maxlen=self.size)
+        # Per step the controller calls push and delayed: the instance attributes replace the
+        # methods below by equivalent bound C calls (no Python frame).
+        self.push = self._values.append
+        if self.fraction == 0.0:
+            self.delayed = functools.partial(operator.getitem, self._values, 1)
+        self.reset()
 
     def reset(self) -> None:
         """Forget the history: U = 0 at and before the current instant."""
-        self._values = [0.0] * self.size
-        self._head = 0
+        self._values.clear()
+        self._values.extend([0.0] * self.size)
 
     def push(self, value: float) -> None:
         """Append the sample at the next step instant."""
-        self._head = (self._head + 1) % self.size
-        self._values[self._head] = value
+        self._values.append(value)
 
     @property
     def newest(self) -> float:
         """The newest sample U_k."""
-        return self._values[self._head]
+        return self._values[-1]
 
     def delayed(self) -> float:
         """U(t_k - tau) for the instant t_k of the newest sample."""
-        values, size = self._values, self.size
-        older = values[(self._head - self.whole_steps) % size]
+        values = self._values
         if self.fraction == 0.0:
-            return older
-        oldest = values[(self._head - self.whole_steps - 1) % size]
-        return (1.0 - self.fraction) * older + self.fraction * oldest
+            return values[1]
+        return (1.0 - self.fraction) * values[1] + self.fraction * values[0]
 
     def state(self) -> tuple[np.ndarray, int]:
-        """Copy of the buffer and the index of the newest sample."""
-        return np.array(self._values, dtype=float), self._head
+        """Copy of the buffer and the index of the newest sample (here the last one)."""
+        return np.array(self._values, dtype=float), self.size - 1
 
     def load_state(self, values: np.ndarray, head: int) -> None:
-        """Restore a buffer saved with :meth:`state`."""
+        """Restore a buffer saved with :meth:`state` (any ring buffer: ``values[head]`` is
+        the newest sample, the ones before it, cyclically, are older)."""
         values = np.asarray(values, dtype=float)
         if values.shape != (self.size,):
             raise ValueError(f"The saved U history has shape {values.shape}; this "
                              f"controller needs ({self.size},).")
         if not 0 <= int(head) < self.size:
             raise ValueError(f"The saved history index {head!r} is outside 0..{self.size - 1}.")
-        self._values = [float(v) for v in values]
-        self._head = int(head)
+        newest = int(head) + 1
+        self._values.clear()  # refill oldest first
+        self._values.extend([*values[newest:].tolist(), *values[:newest].tolist()])

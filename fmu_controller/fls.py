@@ -30,11 +30,14 @@ from __future__ import annotations
 import bisect
 import itertools
 import math
+import struct
 from collections.abc import Sequence
 
 import numpy as np
 
 __all__ = ["FuzzyBasis"]
+
+_bisect = bisect.bisect
 
 
 class FuzzyBasis:
@@ -52,8 +55,9 @@ class FuzzyBasis:
     Notes
     -----
     :meth:`evaluate` allocates no arrays; the one-dimensional factors are computed with
-    scalar ``math`` calls (cheaper than numpy for four values) and combined by ``n - 1``
-    BLAS outer products into preallocated buffers.
+    scalar ``math`` calls in plain loops (cheaper than numpy, or comprehensions, for four
+    values), packed into one buffer and combined by ``n - 1`` BLAS outer products into
+    preallocated buffers.
     """
 
     def __init__(self, centres: Sequence[Sequence[float]], width: float,
@@ -77,8 +81,11 @@ class FuzzyBasis:
         # Work in units of sigma: u_i = s_i x_i / sigma, centres c / sigma. Per input keep
         # (gain, centres in lattice order, sorted centres, midpoints between sorted centres,
         # factor buffer); the nearest centre is found by bisecting the midpoints.
-        # All factors live in one buffer, filled from one list per evaluation.
+        # All factors live in one buffer, filled from one list per evaluation by one
+        # struct.pack_into (native doubles = float64; cheaper than numpy's list conversion).
         self._all_factors = np.empty(sum(self.shape))
+        self._pack_factors = struct.Struct(f"{sum(self.shape)}d").pack_into
+        self._factor_bytes = memoryview(self._all_factors).cast("B")
         ends = list(itertools.accumulate(self.shape))
         self._inputs = []
         for s, cs, end in zip(self.input_scaling, self.centres, ends):
@@ -95,9 +102,16 @@ class FuzzyBasis:
                           for i in range(1, self.n_inputs - 1)]
         self._columns = [self._inputs[0][-1].reshape(-1, 1)] + [
             product.reshape(-1, 1) for product in self._products]
+        # (bound ndarray.dot method of the left factor, right factor, product): the method
+        # skips the __array_function__ dispatch of np.dot
+        self._chain = [(column.dot, row, product) for column, row, product
+                       in zip(self._columns, self._rows[1:], self._products)]
+        self._last_factors = ((self._columns[-1].dot, self._rows[-1]) if self.n_inputs > 1
+                              else None)
         self._out = np.empty(self.n_rules)
         self._last_shape = (sizes[-2], self.shape[-1]) if self.n_inputs > 1 else None
         self._out_last = self._out.reshape(self._last_shape) if self.n_inputs > 1 else None
+        self._out_views = {}  # id(out) -> (out, its 2-D view), for outs passed repeatedly
 
     def lattice(self) -> np.ndarray:
         """Rule centres, shape ``(n_rules, n_inputs)``, in the order of :meth:`evaluate`."""
@@ -122,27 +136,45 @@ class FuzzyBasis:
         exp = math.exp
         total = 1.0
         memberships = []
+        append = memberships.append
         for value, (gain, centres, ordered, midpoints, _) in zip(x, self._inputs):
             u = value * gain
-            nearest = ordered[bisect.bisect(midpoints, u)]
+            nearest = ordered[_bisect(midpoints, u)]
             twice_u_minus_nearest = 2.0 * u - nearest
-            # -(u - c)^2 + (u - c*)^2 = (c - c*) (2u - c - c*) <= 0, exactly 0 at c = c*.
-            factor = [exp((c - nearest) * (twice_u_minus_nearest - c)) for c in centres]
-            total *= sum(factor)
-            memberships += factor
+            factor_sum = 0.0
+            for c in centres:
+                # -(u - c)^2 + (u - c*)^2 = (c - c*) (2u - c - c*) <= 0, exactly 0 at c = c*.
+                g = exp((c - nearest) * (twice_u_minus_nearest - c))
+                append(g)
+                factor_sum += g
+            total *= factor_sum
         # Normalise once, through the last factor: Phi sums to one.
         inverse_total = 1.0 / total
         last = self.shape[-1]
         memberships[-last:] = [m * inverse_total for m in memberships[-last:]]
-        self._all_factors[:] = memberships
-        if out is None:
-            out, out_last = self._out, self._out_last
-        elif self.n_inputs > 1:
-            out_last = out.reshape(self._last_shape)
+        self._pack_factors(self._factor_bytes, 0, *memberships)
         if self.n_inputs == 1:
+            if out is None:
+                out = self._out
             out[:] = self._inputs[0][-1]
             return out
-        for column, row, product in zip(self._columns, self._rows[1:], self._products):
-            np.dot(column, row, out=product)
-        np.dot(self._columns[-1], self._rows[-1], out=out_last)
+        if out is None:
+            out, out_last = self._out, self._out_last
+        else:
+            cached = self._out_views.get(id(out))
+            if cached is not None and cached[0] is out:
+                out_last = cached[1]
+            else:
+                if not (out.dtype == np.float64 and out.shape == (self.n_rules,)
+                        and out.flags.c_contiguous):
+                    raise ValueError(f"out must be a C-contiguous float64 array of shape "
+                                     f"({self.n_rules},).")
+                out_last = out.reshape(self._last_shape)  # a view, written in place
+                if len(self._out_views) >= 8:
+                    self._out_views.clear()
+                self._out_views[id(out)] = (out, out_last)
+        for column_dot, row, product in self._chain:
+            column_dot(row, product)
+        column_dot, row = self._last_factors
+        column_dot(row, out_last)
         return out

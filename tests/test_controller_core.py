@@ -68,11 +68,28 @@ def test_state_dict_contains_every_internal_quantity():
     expected = {"step", "step_size", "n_rules", "U", "r_f", "Ntilde_f", "S_f", "Udot_f", "e1",
                 "S", "Sdot", "e_u", "U_tau", "r", "Ntilde", "V", "Udot", "Udot_applied",
                 "saturated", "Phi_f", "Phi", "H", "G", "V_energy", "W_hat", "O", "O_norm",
-                "lambda_min_H", "U_history", "U_history_head"}
+                "lambda_min_H", "U_history", "U_history_head",
+                "B", "scale", "O_B", "O_scale"}  # the estimator's scaled H (adaptation.py)
     assert set(state) == expected
     assert state["H"].shape == (64, 64) and state["U_history"].shape == (42,)
     state["W_hat"][:] = 99.0  # a copy, not a view
     assert not np.any(ctrl.W_hat == 99.0)
+
+
+def test_taking_the_state_changes_nothing():
+    """H is kept scaled inside the estimator; reading the state must not fold the scale
+    in (that would round): a run that takes its state every step stays bitwise equal."""
+    plain, observed = (AdaptiveSuspensionController(ControllerParameters(L=1.0), H)
+                       for _ in range(2))
+    for k in range(400):
+        x = (0.02 * math.sin(0.05 * k), 0.1 * math.cos(0.05 * k), math.sin(0.3 * k))
+        plain.step(*x, H)
+        observed.step(*x, H)
+        state = observed.state_dict()
+        assert observed.U == plain.U, k
+    np.testing.assert_array_equal(observed.estimator.H, plain.estimator.H)
+    np.testing.assert_array_equal(state["H"], plain.estimator.H)
+    assert state["scale"] < 1.0  # the scaled representation is in use
 
 
 def test_load_state_dict_rejects_foreign_states():
