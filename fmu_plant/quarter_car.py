@@ -209,27 +209,49 @@ class QuarterCar:
         """
         if not h > 0:
             raise ValueError(f"The step size must be > 0 s, got {h!r}.")
-        n = max(1, math.ceil(h / self.params.max_internal_step - 1e-9))
+        p = self.params
+        n = max(1, math.ceil(h / p.max_internal_step - 1e-9))
         dt = h / n
+        half, c = 0.5 * dt, dt / 6.0
         z0, v = self.road_height, self.road_velocity
         x1, x2, x3, x4 = self.x1, self.x2, self.x3, self.x4
-        rhs = self._rhs
+        # The four stages of RK4 with _rhs written out (a call per stage would cost more
+        # than its arithmetic); the operations are those of _rhs, in the same order, so the
+        # result is bitwise that of rk4 over _rhs. dx1/dt = x2 and dx3/dt = x4 need no code.
+        b_s, k_s, k_sn, k_t, b_t = p.b_s, p.k_s, p.k_sn, p.k_t, p.b_t
+        force, inv_ms, inv_mu = self.force, self._inv_ms, self._inv_mu
         for i in range(n):
             s = i * dt  # time since the start of the communication step
             z_a = z0 + v * s
             z_m = z0 + v * (s + 0.5 * dt)
             z_b = z0 + v * (s + dt)
-            k1 = rhs(x1, x2, x3, x4, z_a)
-            k2 = rhs(x1 + 0.5 * dt * k1[0], x2 + 0.5 * dt * k1[1],
-                     x3 + 0.5 * dt * k1[2], x4 + 0.5 * dt * k1[3], z_m)
-            k3 = rhs(x1 + 0.5 * dt * k2[0], x2 + 0.5 * dt * k2[1],
-                     x3 + 0.5 * dt * k2[2], x4 + 0.5 * dt * k2[3], z_m)
-            k4 = rhs(x1 + dt * k3[0], x2 + dt * k3[1], x3 + dt * k3[2], x4 + dt * k3[3], z_b)
-            c = dt / 6.0
-            x1 += c * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0])
-            x2 += c * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1])
-            x3 += c * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2])
-            x4 += c * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3])
+            stroke = x1 - x3  # stage 1 at (x, z_a)
+            F_d = b_s * (x2 - x4)
+            F_s = k_s * stroke + k_sn * stroke * stroke * stroke
+            F_tb = k_t * (x3 - z_a) + b_t * (x4 - v)
+            a1, w1 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            y1, y2, y3, y4 = x1 + half * x2, x2 + half * a1, x3 + half * x4, x4 + half * w1
+            stroke = y1 - y3  # stage 2 at (y, z_m)
+            F_d = b_s * (y2 - y4)
+            F_s = k_s * stroke + k_sn * stroke * stroke * stroke
+            F_tb = k_t * (y3 - z_m) + b_t * (y4 - v)
+            a2, w2 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            q1, q2, q3, q4 = x1 + half * y2, x2 + half * a2, x3 + half * y4, x4 + half * w2
+            stroke = q1 - q3  # stage 3 at (q, z_m)
+            F_d = b_s * (q2 - q4)
+            F_s = k_s * stroke + k_sn * stroke * stroke * stroke
+            F_tb = k_t * (q3 - z_m) + b_t * (q4 - v)
+            a3, w3 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            e1, e2, e3, e4 = x1 + dt * q2, x2 + dt * a3, x3 + dt * q4, x4 + dt * w3
+            stroke = e1 - e3  # stage 4 at (e, z_b)
+            F_d = b_s * (e2 - e4)
+            F_s = k_s * stroke + k_sn * stroke * stroke * stroke
+            F_tb = k_t * (e3 - z_b) + b_t * (e4 - v)
+            a4, w4 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            x1, x2, x3, x4 = (x1 + c * (x2 + 2.0 * (y2 + q2) + e2),
+                              x2 + c * (a1 + 2.0 * (a2 + a3) + a4),
+                              x3 + c * (x4 + 2.0 * (y4 + q4) + e4),
+                              x4 + c * (w1 + 2.0 * (w2 + w3) + w4))
         self.x1, self.x2, self.x3, self.x4 = x1, x2, x3, x4
         # After the step the road has moved along the line to its end point.
         self.road_height = z0 + v * h

@@ -123,3 +123,32 @@ def test_energy_does_not_grow_without_control():
         car.advance(1e-3)
     assert np.all(np.diff(energies) <= 1e-12 * energies[0])
     assert energies[-1] < 1e-3 * energies[0]
+
+
+def test_advance_is_classic_rk4_over_the_right_hand_side_bitwise():
+    """advance() writes the four RK4 stages out; they must be those of RK4 over _rhs."""
+    car = QuarterCar(QuarterCarParameters(x1_0=0.06, max_internal_step=2.5e-4))
+    reference = QuarterCar(QuarterCarParameters(x1_0=0.06, max_internal_step=2.5e-4))
+    h, n = 1e-3, 4
+    dt = h / n
+    for k in range(500):
+        for c in (car, reference):
+            c.force, c.road_height = 800.0 * np.sin(0.02 * k), 0.03 * np.sin(0.005 * k)
+            c.road_velocity = 0.2 * np.cos(0.03 * k)
+        car.advance(h)
+        x = [reference.x1, reference.x2, reference.x3, reference.x4]
+        z0, v = reference.road_height, reference.road_velocity
+        for i in range(n):
+            s = i * dt
+            k1 = reference._rhs(*x, z0 + v * s)
+            k2 = reference._rhs(*[xi + 0.5 * dt * ki for xi, ki in zip(x, k1)],
+                                z0 + v * (s + 0.5 * dt))
+            k3 = reference._rhs(*[xi + 0.5 * dt * ki for xi, ki in zip(x, k2)],
+                                z0 + v * (s + 0.5 * dt))
+            k4 = reference._rhs(*[xi + dt * ki for xi, ki in zip(x, k3)], z0 + v * (s + dt))
+            x = [xi + dt / 6.0 * (a + 2.0 * (b + c) + d)
+                 for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+        reference.x1, reference.x2, reference.x3, reference.x4 = x
+        reference.road_height = z0 + v * h
+        assert (car.x1, car.x2, car.x3, car.x4) == tuple(x), k
+    assert abs(car.x1) > 1e-3  # it moved
