@@ -1,6 +1,7 @@
 """Speed of one closed-loop run (finite-time law, 64 rules, tau = 40 ms, 1 ms step).
 
-Prints, all measured in this process (best of 3 unless said otherwise):
+Prints, all measured in this process (best of 5 unless said otherwise; the machine is
+shared and noisy, the best run is the one least disturbed):
 
 * wall time per simulated second of the full co-simulation (master + both FMUs), of the
   same cores in a plain Python loop without FMI (``cosim.plain_loop``), and their ratio;
@@ -20,6 +21,7 @@ co-simulation at least 25x faster than real time and at most 1.5x the FMI-free l
 from __future__ import annotations
 
 import argparse
+import ctypes
 import sys
 import tempfile
 import time
@@ -42,7 +44,10 @@ SENSORS = [dst.split(".", 1)[1] for _, dst in SENSOR_CONNECTIONS]
 PLANT_INPUTS = ["road_height", "road_velocity", "actuator_force"]
 
 
-def best_of(fn, repeat=3):
+REPEAT = 5
+
+
+def best_of(fn, repeat=REPEAT):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -60,27 +65,34 @@ def build_null_fmu(out_dir) -> Path:
                         out_dir, embed_paths=False)
 
 
-def call_sequence(plant_fmu, ctrl_fmu, n, h=1e-3):
-    """The master's six FMI calls per step on the two FMUs, with the plant's outputs fed to
-    the controller and the controller's command to the plant (no delay, no recording)."""
+def call_sequence(plant_fmu, ctrl_fmu, road, n, h=1e-3):
+    """The master's six FMI calls per step on the two FMUs, on the road of the run, with the
+    plant's outputs fed to the controller and its command to the plant at once (no delay
+    line, no recording, no checks): what the FMUs cost without the master."""
+    z = road.height(np.arange(n + 1) * h)
+    v = (np.diff(z) / h).tolist()
+    z = z.tolist()
     plant = FMUInstance(plant_fmu, "plant")
     ctrl = FMUInstance(ctrl_fmu, "controller")
     try:
-        plant.initialize(0.0, n * h, {})
+        plant.initialize(0.0, n * h, {}, inputs={"road_height": z[0], "road_velocity": v[0]})
         ctrl.initialize(0.0, n * h, {"tau_nominal": 0.04, **GAINS})
         outputs = SENSORS + [v for v in plant.names_with("output") if v not in SENSORS]
-        p = plant.real_port(PLANT_INPUTS, outputs)
-        c = ctrl.real_port(SENSORS, ["actuator_force", *SCALAR_DIAGNOSTICS])
-        buf = np.zeros(32)  # [road_h, road_v, force] [plant outputs] [controller outputs]
-        a = buf.ctypes.data
-        y, u = a + 3 * 8, a + 16 * 8
+        p = plant.real_port(PLANT_INPUTS, outputs, h)
+        c = ctrl.real_port(SENSORS, ["actuator_force", *SCALAR_DIAGNOSTICS], h)
+        buf = (ctypes.c_double * 32)()  # [road_h, road_v, force] [plant out] [controller out]
+        a = ctypes.addressof(buf)
+        inputs, y, u = ctypes.c_void_p(a), ctypes.c_void_p(a + 3 * 8), ctypes.c_void_p(a + 16 * 8)
+        t_arg = ctypes.c_double()
+        p.get_raw(p.component, p.vr_out, p.n_out, y)
         t0 = time.perf_counter()
         for k in range(n):
-            t = k * h
-            p.set_raw(p.component, p.vr_in, 3, a)
-            c.set_raw(c.component, c.vr_in, 3, y)
-            p.step_raw(p.component, t, h, 1)
-            c.step_raw(c.component, t, h, 1)
+            t_arg.value = k * h
+            buf[0], buf[1] = z[k], v[k]
+            p.set_raw(p.component, p.vr_in, p.n_in, inputs)
+            c.set_raw(c.component, c.vr_in, c.n_in, y)
+            p.step_raw(p.component, t_arg, p.step_size, p.true)
+            c.step_raw(c.component, t_arg, c.step_size, c.true)
             c.get_raw(c.component, c.vr_out, c.n_out, u)
             buf[2] = buf[16]
             p.get_raw(p.component, p.vr_out, p.n_out, y)
@@ -95,19 +107,20 @@ def null_calls(null_fmu, n, h=1e-3):
     inst = FMUInstance(null_fmu, "null")
     try:
         inst.initialize(0.0, 2 * n * h, {})
-        p = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(8)])
-        c = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(9)])
-        buf = np.zeros(32)
-        a = buf.ctypes.data
+        p = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(8)], h)
+        c = inst.real_port(["u0", "u1", "u2"], [f"y{i}" for i in range(9)], h)
+        buf = (ctypes.c_double * 32)()
+        a = ctypes.c_void_p(ctypes.addressof(buf))
+        t_arg, t_next = ctypes.c_double(), ctypes.c_double()
         t0 = time.perf_counter()
         for k in range(n):
-            t = 2 * k * h
-            p.set_raw(p.component, p.vr_in, 3, a)
-            c.set_raw(c.component, c.vr_in, 3, a)
-            p.step_raw(p.component, t, h, 1)
-            c.step_raw(c.component, t + h, h, 1)
-            c.get_raw(c.component, c.vr_out, 9, a)
-            p.get_raw(p.component, p.vr_out, 8, a)
+            t_arg.value, t_next.value = 2 * k * h, (2 * k + 1) * h
+            p.set_raw(p.component, p.vr_in, p.n_in, a)
+            c.set_raw(c.component, c.vr_in, c.n_in, a)
+            p.step_raw(p.component, t_arg, p.step_size, p.true)
+            c.step_raw(c.component, t_next, c.step_size, c.true)
+            c.get_raw(c.component, c.vr_out, c.n_out, a)
+            p.get_raw(p.component, p.vr_out, p.n_out, a)
         return time.perf_counter() - t0
     finally:
         inst.free()
@@ -137,7 +150,7 @@ def main(argv=None):
     assert cosim_run().success
     cosim = best_of(cosim_run)
     plain = best_of(lambda: run_plain(exp, params))
-    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of 3, Python {sys.version.split()[0]}")
+    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of {REPEAT}, Python {sys.version.split()[0]}")
     print(f"  co-simulation (2 FMUs):     {cosim / T * 1e3:6.1f} ms per simulated s "
           f"= {T / cosim:5.1f}x real time, {cosim / n * 1e6:5.1f} us/step  (target >= 25x)")
     print(f"  plain Python loop (no FMI): {plain / T * 1e3:6.1f} ms per simulated s "
@@ -167,8 +180,9 @@ def main(argv=None):
     us = 1e6 / n
     t_ctrl = best_of(controller_core) * us
     t_plant = best_of(plant_core) * us
-    t_calls = best_of(lambda: call_sequence(plant_fmu, ctrl_fmu, n)) * us
-    t_null = best_of(lambda: null_calls(null_fmu, n)) * us
+    # These two time their loops themselves (not the loading of the FMUs).
+    t_calls = min(call_sequence(plant_fmu, ctrl_fmu, road, n) for _ in range(REPEAT)) * us
+    t_null = min(null_calls(null_fmu, n) for _ in range(REPEAT)) * us
     t_total = cosim * us
     t_plain = plain * us
     print("  breakdown per step (us):")

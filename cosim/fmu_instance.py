@@ -190,9 +190,12 @@ class FMUInstance:
     def set_real(self, vrs: list[int], values) -> None:
         self._call(self._fmu.setReal, vrs, values, what="setReal")
 
-    def real_port(self, inputs: list[str], outputs: list[str]) -> "RealPort":
-        """Batched, allocation-free access to some Real inputs and outputs (for the loop)."""
-        return RealPort(self, self.value_references(inputs), self.value_references(outputs))
+    def real_port(self, inputs: list[str], outputs: list[str],
+                  step_size: float = 0.0) -> "RealPort":
+        """Batched, allocation-free access to some Real inputs and outputs (for the loop);
+        ``step_size`` is the communication step its raw doStep calls pass."""
+        return RealPort(self, self.value_references(inputs), self.value_references(outputs),
+                        step_size)
 
     # -- lifecycle ----------------------------------------------------------------
     def _call(self, function, *args, what: str, time: float = 0.0):
@@ -270,50 +273,52 @@ class FMUInstance:
             pass
 
 
-#: C signatures of fmi2SetReal/fmi2GetReal and fmi2DoStep with every pointer as an address,
-#: so that the loop can pass addresses into its own arrays without building ctypes objects.
-_SET_GET_SIGNATURE = (ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
-                      ctypes.c_void_p)
-_STEP_SIGNATURE = (ctypes.c_int, ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int)
-
-
 class RealPort:
     """One ``fmi2SetReal``, ``fmi2DoStep`` and ``fmi2GetReal`` per step, on fixed value
     references, calling the C functions directly.
 
     :meth:`set`, :meth:`get` and :meth:`step` use preallocated ctypes arrays. A loop that
     keeps its data in arrays of its own calls :attr:`set_raw`, :attr:`get_raw` and
-    :attr:`step_raw` itself, with :attr:`component`, :attr:`vr_in` / :attr:`vr_out`, the
-    counts and the address of its values, and checks the returned status with
-    :meth:`check` (anything above Warning raises :class:`FMUStepError`, with the FMU's
-    recent messages).
+    :attr:`step_raw` itself and checks the returned status with :meth:`check` (anything
+    above Warning raises :class:`FMUStepError`, with the FMU's recent messages)::
+
+        port.set_raw(port.component, port.vr_in, port.n_in, address)    # c_void_p
+        port.step_raw(port.component, time, port.step_size, port.true)  # c_double ...
+        port.get_raw(port.component, port.vr_out, port.n_out, address)
+
+    Every argument is a ctypes object (the loop updates the ``.value`` of its own
+    ``c_void_p`` address and ``c_double`` times): the raw functions declare no argument
+    types, which spares ctypes a conversion per argument, about half the cost of a call.
 
     The functions of a pythonfmu FMU are called without releasing the GIL: its wrapper
     takes the GIL back at once to run the slave, so releasing it would only add two lock
     hand-overs per call. Other FMUs are called the usual way, with the GIL released.
     """
 
-    def __init__(self, instance: FMUInstance, in_vrs: list[int], out_vrs: list[int]):
+    def __init__(self, instance: FMUInstance, in_vrs: list[int], out_vrs: list[int],
+                 step_size: float = 0.0):
         fmu = instance._fmu
         functions = fmu._functions
-        prototype = ctypes.PYFUNCTYPE if instance.is_python_fmu else ctypes.CFUNCTYPE
+        prototype = (ctypes.PYFUNCTYPE if instance.is_python_fmu else ctypes.CFUNCTYPE)(
+            ctypes.c_int)  # fmi2Status; the arguments are passed as ctypes objects
 
-        def raw(name, signature):
-            return prototype(*signature)(ctypes.cast(functions[name], ctypes.c_void_p).value)
+        def raw(name):
+            return prototype(ctypes.cast(functions[name], ctypes.c_void_p).value)
 
         self._instance = instance
-        self.set_raw = raw("fmi2SetReal", _SET_GET_SIGNATURE)
-        self.get_raw = raw("fmi2GetReal", _SET_GET_SIGNATURE)
-        self.step_raw = raw("fmi2DoStep", _STEP_SIGNATURE)
-        self.component = ctypes.cast(fmu.component, ctypes.c_void_p).value
-        self.n_in, self.n_out = len(in_vrs), len(out_vrs)
-        self._vr_in = (fmi2ValueReference * self.n_in)(*in_vrs)
-        self._vr_out = (fmi2ValueReference * self.n_out)(*out_vrs)
-        self.vr_in, self.vr_out = ctypes.addressof(self._vr_in), ctypes.addressof(self._vr_out)
-        self._val_in = (fmi2Real * self.n_in)()
-        self._val_out = (fmi2Real * self.n_out)()
-        self._val_in_address = ctypes.addressof(self._val_in)
-        self._val_out_address = ctypes.addressof(self._val_out)
+        self.set_raw, self.get_raw, self.step_raw = (raw("fmi2SetReal"), raw("fmi2GetReal"),
+                                                     raw("fmi2DoStep"))
+        self.component = ctypes.c_void_p(ctypes.cast(fmu.component, ctypes.c_void_p).value)
+        self.n_in, self.n_out = ctypes.c_size_t(len(in_vrs)), ctypes.c_size_t(len(out_vrs))
+        self._vr_in = (fmi2ValueReference * len(in_vrs))(*in_vrs)
+        self._vr_out = (fmi2ValueReference * len(out_vrs))(*out_vrs)
+        self.vr_in = ctypes.c_void_p(ctypes.addressof(self._vr_in))
+        self.vr_out = ctypes.c_void_p(ctypes.addressof(self._vr_out))
+        self.step_size = ctypes.c_double(step_size)
+        self.true = ctypes.c_int(1)  # noSetFMUStatePriorToCurrentPoint
+        self._val_in = (fmi2Real * len(in_vrs))()
+        self._val_out = (fmi2Real * len(out_vrs))()
+        self._time = ctypes.c_double()
 
     def check(self, what: str, status: int, time: float) -> None:
         """Raise :class:`FMUStepError` for a status above Warning."""
@@ -327,17 +332,18 @@ class RealPort:
 
     def set(self, values, time: float = 0.0) -> None:
         self._val_in[:] = values
-        status = self.set_raw(self.component, self.vr_in, self.n_in, self._val_in_address)
+        status = self.set_raw(self.component, self.vr_in, self.n_in, self._val_in)
         if status > 1:
             self.check("setReal", status, time)
 
     def get(self, time: float = 0.0) -> list[float]:
-        status = self.get_raw(self.component, self.vr_out, self.n_out, self._val_out_address)
+        status = self.get_raw(self.component, self.vr_out, self.n_out, self._val_out)
         if status > 1:
             self.check("getReal", status, time)
         return self._val_out[:]
 
     def step(self, time: float, step: float) -> None:
-        status = self.step_raw(self.component, time, step, 1)
+        self._time.value = time
+        status = self.step_raw(self.component, self._time, ctypes.c_double(step), self.true)
         if status > 1:
             self.check("doStep", status, time)

@@ -344,13 +344,13 @@ class _Loop:
             plant.initialize(t0, exp.stop_time, plant_parameters,
                              inputs={"actuator_force": 0.0, "road_height": z[0],
                                      "road_velocity": v0})
-            state.plant = plant.real_port(self.plant_inputs, self.plant_out_names)
+            state.plant = plant.real_port(self.plant_inputs, self.plant_out_names, h)
             state.plant.check("getReal", state.plant.get_raw(
                 state.plant.component, state.plant.vr_out, state.plant.n_out,
-                block.ctypes.data + 8 * self.PLANT), t0)
+                ctypes.c_void_p(block.ctypes.data + 8 * self.PLANT)), t0)
             if ctrl is not None:
                 ctrl.initialize(t0, exp.stop_time, self.controller.parameters)
-                state.ctrl = ctrl.real_port(self.ctrl_inputs, self.ctrl_outputs)
+                state.ctrl = ctrl.real_port(self.ctrl_inputs, self.ctrl_outputs, h)
                 state.command = state.ctrl.get(t0)[0]
             for k0 in range(0, n_steps + 1, rows):
                 k1 = min(k0 + rows, n_steps + 1)
@@ -418,15 +418,20 @@ class _Loop:
         DELAYED, FORCE, NEXT, PLANT = self.DELAYED, self.FORCE, self.NEXT, self.PLANT
         plant = state.plant
         p_set, p_step, p_get = plant.set_raw, plant.step_raw, plant.get_raw
-        p_comp, p_vr_in, p_vr_out, p_n_out = (plant.component, plant.vr_in, plant.vr_out,
-                                              plant.n_out)
+        p_comp, p_vr_in, p_n_in, p_vr_out, p_n_out = (plant.component, plant.vr_in, plant.n_in,
+                                                      plant.vr_out, plant.n_out)
+        h_arg, true = plant.step_size, plant.true
+        # ctypes arguments updated in place: time, and the addresses in the block
+        t_arg, p_in, p_out = ctypes.c_double(), ctypes.c_void_p(), ctypes.c_void_p()
         road_offset = 8 * self.ROAD
-        sensor_offset = 8 * PLANT
+        plant_offset = 8 * PLANT
         closed = state.ctrl is not None
         if closed:
             ctrl = state.ctrl
             c_set, c_step, c_get = ctrl.set_raw, ctrl.step_raw, ctrl.get_raw
-            c_comp, c_vr_in, c_vr_out, c_n_out = ctrl.component, ctrl.vr_in, ctrl.vr_out, ctrl.n_out
+            c_comp, c_vr_in, c_n_in, c_vr_out, c_n_out = (ctrl.component, ctrl.vr_in,
+                                                          ctrl.n_in, ctrl.vr_out, ctrl.n_out)
+            c_in, c_out = ctypes.c_void_p(), ctypes.c_void_p()
             next_offset = 8 * NEXT
         else:
             commands = state.commands
@@ -453,27 +458,32 @@ class _Loop:
                     state.rows, state.stop = i + 1, "road"
                     return False
                 # From here on a failure keeps this row: its inputs are set (except below).
-                status = p_set(p_comp, p_vr_in, 3, address + road_offset)
+                t_arg.value = t
+                p_in.value = address + road_offset
+                status = p_set(p_comp, p_vr_in, p_n_in, p_in)
                 if status > 1:
                     plant.check("setReal", status, t)
                 if closed:
-                    status = c_set(c_comp, c_vr_in, 3, address + sensor_offset)
+                    c_in.value = address + plant_offset  # the sensed plant outputs
+                    status = c_set(c_comp, c_vr_in, c_n_in, c_in)
                     if status > 1:
                         ctrl.check("setReal", status, t)
-                status = p_step(p_comp, t, h, 1)
+                status = p_step(p_comp, t_arg, h_arg, true)
                 if status > 1:
                     plant.check("doStep", status, t)
                 if closed:
-                    status = c_step(c_comp, t, h, 1)
+                    status = c_step(c_comp, t_arg, h_arg, true)
                     if status > 1:
                         ctrl.check("doStep", status, t)
-                    status = c_get(c_comp, c_vr_out, c_n_out, address + next_offset)
+                    c_out.value = address + next_offset
+                    status = c_get(c_comp, c_vr_out, c_n_out, c_out)
                     if status > 1:
                         ctrl.check("getReal", status, t)
                     command = cell[j + NEXT]
                 else:
                     command = float(commands[i + 1])
-                status = p_get(p_comp, p_vr_out, p_n_out, address + row_bytes + sensor_offset)
+                p_out.value = address + row_bytes + plant_offset  # the next row
+                status = p_get(p_comp, p_vr_out, p_n_out, p_out)
                 if status > 1:
                     plant.check("getReal", status, t + h)
         except FMUStepError:

@@ -241,15 +241,23 @@ class TableSlave(Fmi2Slave):
         names = self._real_writers.get(key)
         if names is None:
             names = self._real_writers[key] = self._make_writer(key)
-        for name, value in zip(names, values):
-            setattr(self, name, value)
+        if names.__class__ is tuple:  # plain attributes: one update of the instance dict
+            self.__dict__.update(zip(names, values))
+        else:
+            for name, value in zip(names, values):
+                setattr(self, name, value)
 
-    def _make_writer(self, key) -> tuple[str, ...]:
+    def _make_writer(self, key):
+        """The names to set for ``key``: a tuple when they are plain instance attributes,
+        a list when one is a property (or another data descriptor) of the class."""
         for vr in key:
             if (vr not in self._names or self._types[vr] != "Real"
                     or self._causalities[vr] == "output"):
                 raise TypeError(f"Variable with valueReference={vr} is not a settable Real.")
-        return tuple(self._names[vr] for vr in key)
+        names = tuple(self._names[vr] for vr in key)
+        if any(hasattr(getattr(type(self), name, None), "__set__") for name in names):
+            return list(names)
+        return names
 
     def _make_reader(self, key):
         import operator

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -23,14 +25,14 @@ def _trajectory(plant_fmu, python_fmu: bool, into_array: bool):
         out = np.zeros((100, 3))
         for k in range(100):
             if into_array:
-                port.check("setReal", port.set_raw(port.component, port.vr_in, 3,
-                                                   values.ctypes.data), 0.0)
+                port.check("setReal", port.set_raw(port.component, port.vr_in, port.n_in,
+                                                   ctypes.c_void_p(values.ctypes.data)), 0.0)
             else:
                 port.set(values)
             port.step(k * 1e-3, 1e-3)
             if into_array:
-                port.check("getReal", port.get_raw(port.component, port.vr_out, 3,
-                                                   out[k].ctypes.data), 0.0)
+                port.check("getReal", port.get_raw(port.component, port.vr_out, port.n_out,
+                                                   ctypes.c_void_p(out[k].ctypes.data)), 0.0)
             else:
                 out[k] = port.get()
         return out
