@@ -1,6 +1,6 @@
 """Speed of one closed-loop run (finite-time law, 64 rules, tau = 40 ms, 1 ms step).
 
-Prints, all measured in this process (best of 5 unless said otherwise; the machine is
+Prints, all measured in this process (best of 7 unless said otherwise; the machine is
 shared and noisy, the best run is the one least disturbed):
 
 * wall time per simulated second of the full co-simulation (master + both FMUs), of the
@@ -44,7 +44,7 @@ SENSORS = [dst.split(".", 1)[1] for _, dst in SENSOR_CONNECTIONS]
 PLANT_INPUTS = ["road_height", "road_velocity", "actuator_force"]
 
 
-REPEAT = 5
+REPEAT = 7
 
 
 def best_of(fn, repeat=REPEAT):
@@ -148,8 +148,11 @@ def main(argv=None):
                    controller_outputs=SCALAR_DIAGNOSTICS)
 
     assert cosim_run().success
-    cosim = best_of(cosim_run)
-    plain = best_of(lambda: run_plain(exp, params))
+    # Alternating, so that a disturbed stretch of time hits both about equally.
+    cosim = plain = float("inf")
+    for _ in range(REPEAT):
+        cosim = min(cosim, best_of(cosim_run, 1))
+        plain = min(plain, best_of(lambda: run_plain(exp, params), 1))
     print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of {REPEAT}, Python {sys.version.split()[0]}")
     print(f"  co-simulation (2 FMUs):     {cosim / T * 1e3:6.1f} ms per simulated s "
           f"= {T / cosim:5.1f}x real time, {cosim / n * 1e6:5.1f} us/step  (target >= 25x)")

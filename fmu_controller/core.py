@@ -213,6 +213,13 @@ class AdaptiveSuspensionController:
         the steps use in turn)."""
         return self._Phi_turns[(self._k - 1) % 2][4]
 
+    def diagnostics(self) -> tuple[float, ...]:
+        """``(U, Udot, S, r, e_u, V, W_norm, O_norm, lambda_min_H)`` of the last step, in one
+        call (what the FMU copies to its outputs after every step)."""
+        estimator = self._estimator
+        return (self._U, self._Udot, self._S, self._r, self._e_u, self._V, estimator.W_norm,
+                estimator.O_norm, estimator.lambda_min_H)
+
     @property
     def estimator(self) -> FiniteTimeEstimator:
         """The adaptive-law object (H, G, O, W_hat)."""

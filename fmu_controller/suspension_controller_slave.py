@@ -217,12 +217,8 @@ class SuspensionController(TableSlave):
             self._build_core(step_size)
         core = self.core
         core.step(*x, step_size)
-        self.actuator_force = core.U
-        self.actuator_force_rate = core.Udot
-        self.S, self.r, self.e_u = core.S, core.r, core.e_u
-        self.regression_target = core.V
-        self.W_norm, self.O_norm = core.W_norm, core.O_norm
-        self.lambda_min_H = core.lambda_min_H
+        (self.actuator_force, self.actuator_force_rate, self.S, self.r, self.e_u,
+         self.regression_target, self.W_norm, self.O_norm, self.lambda_min_H) = core.diagnostics()
         np.copyto(self._weights_shown, self._weights_of_core)  # held if a later step fails
         return True
 

@@ -217,3 +217,12 @@ def test_cost_per_step():
     measure_only = min(timeit.repeat(lambda: measurements(k[0]), number=2000, repeat=5)) / 2000
     print(f"\ncontroller step, 64 rules: {1e6 * (per_call - measure_only):.1f} us")
     assert per_call < 1e-3  # generous: catches accidental O(n^3) work per step
+
+
+def test_diagnostics_are_the_properties_of_the_last_step():
+    ctrl = AdaptiveSuspensionController(ControllerParameters(), H)
+    run(ctrl, 0, 50)
+    est = ctrl.estimator
+    assert ctrl.diagnostics() == (ctrl.U, ctrl.Udot, ctrl.S, ctrl.r, ctrl.e_u, ctrl.V,
+                                  est.W_norm, est.O_norm, est.lambda_min_H)
+    assert ctrl.diagnostics()[6] == math.sqrt(float(np.dot(ctrl.W_hat, ctrl.W_hat)))
