@@ -29,3 +29,22 @@ def test_readme_interface_table_is_complete(module, cls, readme):
     assert all(name in expected or name not in {v.name for v in variables} for name in rows)
     if any(v.name.startswith("W_hat[") for v in variables):
         assert "`W_hat[1]` … `W_hat[64]`" in text
+
+
+def test_readme_result_table_lists_the_csv_columns_in_order(plant_fmu, controller_fmu):
+    import re
+
+    from cosim.controllers import SCALAR_DIAGNOSTICS
+    from cosim.master import ControllerFMU, Experiment, run
+    from cosim.roads import BumpRoad
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("## Results")
+    table = text[start:text.index("`metrics.json`", start)]
+    documented = [name for line in table.splitlines() if line.startswith("| `")
+                  for name in re.findall(r"`([^`]+)`", line.split("|")[1])]
+    result = run(plant_fmu, Experiment(road=BumpRoad(), stop_time=0.01),
+                 controller=ControllerFMU(controller_fmu, {}),
+                 controller_outputs=SCALAR_DIAGNOSTICS)
+    assert documented[:-2] == ["time", *result.signals]  # then W_hat[1] ... W_hat[64]
+    assert documented[-2:] == ["W_hat[1]", "W_hat[64]"]
