@@ -318,6 +318,8 @@ class _Loop:
         """``function`` at the communication points ``k0 .. k1 - 1`` (one block)."""
         t = self.experiment.start_time + np.arange(k0, k1) * self.experiment.step
         values = np.asarray(function(t), dtype=float)
+        if values.ndim == 0:  # a constant
+            values = np.full(t.shape, float(values))
         if values.shape != t.shape:
             raise ConfigurationError(f"The {what} must give one value per time; for "
                                      f"{t.size} times it gave shape {values.shape}.")
@@ -403,9 +405,10 @@ class _Loop:
         state.rows = 0
         if self.ctrl is None:
             state.commands = self._block_values(self.controller.function, k0,
-                                                min(k1 + 1, self.n_steps + 1), "open-loop force")
+                                                min(k1 + 1, self.n_steps + 1),
+                                                "open-loop force").tolist()
             if k0 == 0:
-                state.command = float(state.commands[0])
+                state.command = state.commands[0]
 
     def _step_block(self, block, cell, k0: int, m: int, state: "_LoopState",
                     interrupt: "_InterruptFlag") -> bool:
@@ -481,7 +484,7 @@ class _Loop:
                         ctrl.check("getReal", status, t)
                     command = cell[j + NEXT]
                 else:
-                    command = float(commands[i + 1])
+                    command = commands[i + 1]
                 p_out.value = address + row_bytes + plant_offset  # the next row
                 status = p_get(p_comp, p_vr_out, p_n_out, p_out)
                 if status > 1:

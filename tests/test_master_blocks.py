@@ -103,3 +103,11 @@ def test_divergence_in_a_later_block_ends_the_result_at_the_first_point_beyond(p
     assert np.isnan(result["actuator_force_delayed"][-1])
     assert np.isnan(result["road_velocity"][-1])
     assert "diverged at t =" in result.message
+
+
+def test_an_open_loop_function_must_give_one_value_per_time(plant_fmu):
+    experiment = Experiment(road=BumpRoad(), stop_time=0.05)
+    constant = run(plant_fmu, experiment, controller=ForceCommand(lambda t: 250.0))
+    assert (constant["actuator_force"] == 250.0).all()
+    with pytest.raises(master.ConfigurationError, match="one value per time.*shape \\(2,\\)"):
+        run(plant_fmu, experiment, controller=ForceCommand(lambda t: np.zeros(2)))
