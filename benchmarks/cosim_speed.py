@@ -126,6 +126,34 @@ def null_calls(null_fmu, n, h=1e-3):
         inst.free()
 
 
+def timed_slave_steps(run_once, slaves):
+    """Run ``run_once`` with the ``step`` method of each slave class (``{label: (module,
+    class)}``, the FMUs' own modules in this interpreter) timed; seconds per label."""
+    import importlib
+
+    spent, originals = {}, {}
+    for label, (module, name) in slaves.items():
+        cls = getattr(importlib.import_module(module), name)
+        originals[label] = (cls, cls.step)
+
+        def timed(self, *args, _step=cls.step, _label=label):
+            t0 = time.perf_counter()
+            try:
+                return _step(self, *args)
+            finally:
+                spent[_label] = spent.get(_label, 0.0) + time.perf_counter() - t0
+
+        cls.step = timed
+    try:
+        t0 = time.perf_counter()
+        run_once()
+        total = time.perf_counter() - t0
+    finally:
+        for cls, step in originals.values():
+            cls.step = step
+    return total, spent
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--long", action="store_true", help="also time a 100 s run")
@@ -204,6 +232,35 @@ def main(argv=None):
     print(f"  the co-simulation costs {overhead:.1f} us/step more than the plain loop; a ratio "
           f"<= 1.5 needs cores of at least {2 * overhead - (t_plain - t_ctrl - t_plant):.1f} "
           f"us/step at this overhead")
+
+    # The same run with the slaves' step methods timed inside the FMUs (pythonfmu runs them
+    # in this interpreter): what the cores cost in the loop, where they share the caches
+    # with everything else, against alone.
+    best = None
+    for _ in range(3):
+        total, spent = timed_slave_steps(cosim_run, {
+            "controller": ("suspension_controller_slave", "SuspensionController"),
+            "plant": ("quarter_car_plant_slave", "QuarterCarPlant")})
+        if best is None or total < best[0]:
+            best = (total, spent)
+    total, spent = best[0] * us, {k: v * us for k, v in best[1].items()}
+    print("  inside one run (slave steps timed in the FMUs, best of 3), us/step:")
+    print(f"    controller slave step         {spent['controller']:6.1f}  (core alone "
+          f"{t_ctrl:.1f})")
+    print(f"    plant slave step              {spent['plant']:6.1f}  (core alone {t_plant:.1f})")
+    print(f"    FMI calls and master          {total - sum(spent.values()):6.1f}")
+    print(f"    total (timers included)       {total:6.1f}")
+
+    # The fixed cost of a run (unpack, load, instantiate and initialise both FMUs), and
+    # the loop's cost per step without it.
+    def short():
+        return run(plant_fmu, Experiment(road=road, stop_time=0.002), controller=controller,
+                   keep_in_memory=False, controller_outputs=SCALAR_DIAGNOSTICS)
+
+    fixed = best_of(short)
+    print(f"  fixed cost of a run (load and initialise the FMUs): {fixed * 1e3:.1f} ms; the "
+          f"loop alone {(cosim - fixed) / n * 1e6:.1f} us/step = {T / (cosim - fixed):.1f}x "
+          f"real time")
 
     print("  controller core per step against the FLS size:")
     for m in (3, 4, 5, 7):

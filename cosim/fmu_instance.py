@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import functools
 import itertools
 import logging
 import shutil
@@ -67,6 +68,18 @@ _FREE = fmi2CallbackFreeMemoryTYPE(free)
 RECENT_MESSAGES = 20
 
 
+def _model_description(path: Path):
+    """fmpy's validated model description of ``path``, read once per version of the file
+    (a sweep loads the same FMU for every run)."""
+    stat = path.stat()
+    return _read_model_description(str(path.resolve()), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=32)
+def _read_model_description(path: str, mtime_ns: int, size: int):
+    return read_model_description(path)
+
+
 class FMUInstance:
     """A loaded, instantiated FMU with variables resolved by name.
 
@@ -86,7 +99,7 @@ class FMUInstance:
         if not path.is_file():
             raise ConfigurationError(f"FMU file {str(path)!r} does not exist.")
         try:
-            self.model_description = read_model_description(str(path))
+            self.model_description = _model_description(path)
         except Exception as exc:
             raise ConfigurationError(f"{str(path)!r} is not a readable FMU: {exc}") from exc
         md = self.model_description

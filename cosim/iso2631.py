@@ -72,6 +72,7 @@ signal.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 
@@ -227,7 +228,12 @@ def wk_sos(fs: float) -> np.ndarray:
     ValueError
         If ``fs`` is not a finite number above 200 Hz.
     """
-    fs = _check_fs(fs)
+    return _wk_sos(_check_fs(fs)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _wk_sos(fs: float) -> np.ndarray:
+    """:func:`wk_sos` once per sampling frequency (each run of a sweep asks again)."""
     rows = []
     for b, a, f_c in _analog_sections():
         w_c = _TWO_PI * f_c
