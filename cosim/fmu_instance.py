@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
@@ -66,6 +67,11 @@ _FREE = fmi2CallbackFreeMemoryTYPE(free)
 
 #: How many recent FMU messages an instance keeps for error reports.
 RECENT_MESSAGES = 20
+
+
+def _needed_here(member: str) -> bool:
+    """Everything of an FMU archive but the binaries of other platforms (not unpacked)."""
+    return not member.startswith("binaries/") or member.startswith(f"binaries/{fmpy_platform}/")
 
 
 def _model_description(path: Path):
@@ -119,7 +125,7 @@ class FMUInstance:
         self._fatal = False
         self._errors_logged = 0
         try:
-            extract(str(path), unzipdir=self._unzip_dir)
+            extract(str(path), unzipdir=self._unzip_dir, include=_needed_here)
             self._callbacks = fmi2CallbackFunctions()
             self._callbacks.logger = _LOGGER
             self._callbacks.allocateMemory = _ALLOCATE
