@@ -23,9 +23,9 @@ def controller_fmu(fmus):
     return fmus["SuspensionController"]
 
 
-@pytest.fixture(scope="session")
-def faulty_plant_fmu(tmp_path_factory):
-    """The test-only plant with an injectable fault (tests/fault_fmus)."""
+def build_test_fmu(module_name: str, class_name: str, packages: tuple[str, ...], out_dir,
+                   embed_paths: bool = True):
+    """Build a test-only FMU from the slave ``class_name`` in ``tests/fault_fmus``."""
     import importlib
     import sys
     from pathlib import Path
@@ -35,9 +35,16 @@ def faulty_plant_fmu(tmp_path_factory):
     folder = Path(__file__).parent / "fault_fmus"
     sys.path.insert(0, str(folder))
     try:
-        module = importlib.import_module("faulty_quarter_car_plant_slave")
+        module = importlib.import_module(module_name)
     finally:
         sys.path.remove(str(folder))
-    source = FmuSource("FaultyQuarterCarPlant", module.__name__, ("fmu_plant", "fmu_common"))
-    return build_script(Path(module.__file__), module.FaultyQuarterCarPlant, source,
-                        tmp_path_factory.mktemp("faulty"))
+    source = FmuSource(class_name, module.__name__, packages)
+    return build_script(Path(module.__file__), getattr(module, class_name), source, out_dir,
+                        embed_paths=embed_paths)
+
+
+@pytest.fixture(scope="session")
+def faulty_plant_fmu(tmp_path_factory):
+    """The test-only plant with an injectable fault (tests/fault_fmus)."""
+    return build_test_fmu("faulty_quarter_car_plant_slave", "FaultyQuarterCarPlant",
+                          ("fmu_plant", "fmu_common"), tmp_path_factory.mktemp("faulty"))

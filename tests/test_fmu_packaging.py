@@ -46,20 +46,9 @@ def test_plant_outputs_are_declared_in_the_order_the_core_returns_them(plant_fmu
 
 def test_an_fmu_without_units_has_a_valid_model_description(tmp_path):
     """The schema wants at least one Unit in UnitDefinitions: none is written then."""
-    import importlib
-    import sys
-    from pathlib import Path
+    from conftest import build_test_fmu
 
-    from cosim.build import FmuSource, build_script
-
-    folder = Path(__file__).parent / "fault_fmus"
-    sys.path.insert(0, str(folder))
-    try:
-        module = importlib.import_module("unitless_slave")
-    finally:
-        sys.path.remove(str(folder))
-    path = build_script(Path(module.__file__), module.UnitlessSlave,
-                        FmuSource("UnitlessSlave", module.__name__, ("fmu_common",)), tmp_path,
-                        embed_paths=False)
+    path = build_test_fmu("unitless_slave", "UnitlessSlave", ("fmu_common",), tmp_path,
+                          embed_paths=False)
     assert validate_fmu(str(path)) == []
     assert read_model_description(str(path)).unitDefinitions == []
