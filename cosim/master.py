@@ -402,7 +402,6 @@ class _Loop:
             block[m - 1, self.ROAD + 1] = 0.0  # the stop time: no step follows
         bad = np.flatnonzero(~np.isfinite(slope))
         state.road_stop = k0 + int(bad[0]) if bad.size else -1
-        state.rows = 0
         if self.ctrl is None:
             state.commands = self._block_values(self.controller.function, k0,
                                                 min(k1 + 1, self.n_steps + 1),
@@ -512,7 +511,6 @@ class _Loop:
         if stop == "non-finite":
             bad = [name for name, v in zip(self.plant_out_names, last[self.PLANT:self.ROAD])
                    if not math.isfinite(v)]
-            bad = bad or ["the sum of the plant outputs (overflow)"]
             if not math.isfinite(last[self.FORCE]):
                 bad.append("actuator_force")
             status.update(success=False, diverged=True, diverged_time=t,

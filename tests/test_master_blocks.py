@@ -111,3 +111,12 @@ def test_an_open_loop_function_must_give_one_value_per_time(plant_fmu):
     assert (constant["actuator_force"] == 250.0).all()
     with pytest.raises(master.ConfigurationError, match="one value per time.*shape \\(2,\\)"):
         run(plant_fmu, experiment, controller=ForceCommand(lambda t: np.zeros(2)))
+
+
+def test_a_non_finite_command_is_named_alone(plant_fmu):
+    """Plant outputs finite, command NaN from t = 0.1 s: the message names the command only."""
+    nan_later = ForceCommand(lambda t: np.where(t > 0.1 - 1e-12, np.nan, 0.0), name="nan")
+    result = run(plant_fmu, Experiment(road=BumpRoad(), stop_time=0.5), controller=nan_later)
+    assert not result.success and result.diverged
+    assert result.message == "non-finite value of actuator_force at t = 0.1 s"
+    assert len(result.time) == 101
