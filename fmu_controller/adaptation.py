@@ -240,10 +240,8 @@ class FiniteTimeEstimator:
         r : float
             Error signal r(t_k) (15) [m/s^2].
         """
-        O_B, scale = self._O_B, self._scale  # compute_O, inlined
-        self._B_HG_dot(self._W_augmented, O_B)
-        self._O_scale = scale
-        O_norm = self.O_norm = scale * math.sqrt(O_B.dot(O_B))
+        self._compute_O_B()
+        scale, O_norm = self._scale, self.O_norm
         law = self.law
         if law == "frozen":
             return
