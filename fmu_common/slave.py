@@ -238,26 +238,26 @@ class TableSlave(Fmi2Slave):
 
     def set_real(self, vrs, values):
         key = tuple(vrs)
-        names = self._real_writers.get(key)
-        if names is None:
-            names = self._real_writers[key] = self._make_writer(key)
-        if names.__class__ is tuple:  # plain attributes: one update of the instance dict
+        writer = self._real_writers.get(key)
+        if writer is None:
+            writer = self._real_writers[key] = self._make_writer(key)
+        names, plain = writer
+        if plain:  # plain instance attributes: one update of the instance dict
             self.__dict__.update(zip(names, values))
         else:
             for name, value in zip(names, values):
                 setattr(self, name, value)
 
-    def _make_writer(self, key):
-        """The names to set for ``key``: a tuple when they are plain instance attributes,
-        a list when one is a property (or another data descriptor) of the class."""
+    def _make_writer(self, key) -> tuple[tuple[str, ...], bool]:
+        """The names to set for ``key``, and whether all are plain instance attributes
+        (none a property or another data descriptor of the class)."""
         for vr in key:
             if (vr not in self._names or self._types[vr] != "Real"
                     or self._causalities[vr] == "output"):
                 raise TypeError(f"Variable with valueReference={vr} is not a settable Real.")
         names = tuple(self._names[vr] for vr in key)
-        if any(hasattr(getattr(type(self), name, None), "__set__") for name in names):
-            return list(names)
-        return names
+        plain = not any(hasattr(getattr(type(self), name, None), "__set__") for name in names)
+        return names, plain
 
     def _make_reader(self, key):
         import operator
