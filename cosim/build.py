@@ -12,6 +12,16 @@ own variable table (:class:`fmu_common.slave.Variable`):
 * ``<Outputs>`` with their true ``dependencies`` (empty: no direct
   feedthrough) and ``<InitialUnknowns>`` listing every output;
 * a ``<DefaultExperiment>`` and the capability flags of the FMU.
+
+Then the archive is made a safe guest in other people's processes:
+
+* the numpy location of this Python is recorded in it (:func:`cosim.host_support.
+  embed_python_paths`), so a non-Python host needs no ``PYTHONPATH``;
+* pythonfmu's native library gets the exit fix (:mod:`cosim.exit_fix`): no touch of
+  freed memory when the host process exits;
+* its Python code moves under names unique to its content (:mod:`cosim.isolation`), so
+  it runs its own code whatever else the host process has loaded, and its GUID is
+  derived from the same content digest.
 """
 
 from __future__ import annotations
@@ -26,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
+from . import exit_fix, isolation
 from .errors import ConfigurationError
 
 logger = logging.getLogger(__name__)
@@ -128,13 +139,26 @@ def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Pa
     # pythonfmu leaves the script's folder on sys.path; take it off again.
     while str(script.parent) in sys.path:
         sys.path.remove(str(script.parent))
-    complete_model_description(Path(path), slave_class.VARIABLES, source)
+    path = Path(path)
+    complete_model_description(path, slave_class.VARIABLES, source)
     if embed_paths:
         from .host_support import embed_python_paths
 
         embed_python_paths(path)  # a non-Python host then needs no PYTHONPATH
-    logger.info("built %s", path)
-    return Path(path)
+    patch_native_libraries(path)
+    prefix = isolation.isolate(path)
+    logger.info("built %s (modules under %s)", path, prefix)
+    return path
+
+
+def patch_native_libraries(fmu_path: Path) -> None:
+    """Apply :func:`cosim.exit_fix.patch_exit_handler` to the FMU's Linux binaries."""
+    with zipfile.ZipFile(fmu_path) as zf:
+        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    for name, data in entries.items():
+        if name.startswith("binaries/linux64/") and name.endswith(".so"):
+            entries[name] = exit_fix.patch_exit_handler(data, f"{fmu_path.name}:{name}")
+    isolation.write_archive(fmu_path, entries)
 
 
 def build_all(out_dir: str | Path = "build/fmus") -> dict[str, Path]:
