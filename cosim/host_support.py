@@ -260,6 +260,11 @@ def embed_python_paths(fmu_path: str | Path) -> list[str]:
         from .host_support import embed_python_paths; embed_python_paths(path)
     """
     fmu_path = Path(fmu_path)
+    from .isolation import build_prefix
+
+    if build_prefix(fmu_path) is not None:
+        raise ConfigurationError(f"{fmu_path.name} is isolated already; record the package "
+                                 f"paths before isolating it (cosim.build does).")
     model = _model_identifier(fmu_path)
     helper = _helper_module(model)
     paths = []

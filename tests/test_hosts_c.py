@@ -153,9 +153,8 @@ def test_embedded_package_paths_replace_pythonpath(c_host, fmus, sensor_file, tm
     proc, _ = _run(c_host, bare, sensor_file, plain, env)
     assert proc.returncode == 1 and "No module named 'numpy'" in proc.stderr
 
-    fmu = tmp_path / "SuspensionController.fmu"
-    shutil.copyfile(bare, fmu)
-    paths = host_support.embed_python_paths(fmu)
+    fmu = fmus["SuspensionController"]  # the same build with the paths embedded
+    paths = host_support.host_env(fmu).embedded_paths
     assert paths and all(Path(p).is_dir() for p in paths)
     embedded = tmp_path / "embedded"
     embedded.mkdir()
@@ -171,8 +170,7 @@ def test_standalone_fmu_needs_no_environment_variable(c_host, fmus, sensor_file,
     if why:
         pytest.skip(f"make_standalone cannot run here: {why}")
     fmu = tmp_path / "SuspensionController.fmu"
-    shutil.copyfile(fmus["SuspensionController"], fmu)
-    host_support.embed_python_paths(fmu)
+    shutil.copyfile(fmus["SuspensionController"], fmu)  # built with the paths embedded
     host_support.make_standalone(fmu)
     proc, data = _run(c_host, fmu, sensor_file, tmp_path, _clean_env())
     assert proc.returncode == 0, proc.stderr

@@ -70,6 +70,7 @@ def test_ecos_in_a_fresh_process_outside_the_repository(exported_ssp, master_res
     why = ecos_usable()
     if why:
         pytest.skip(why)
+    import re
     import subprocess
     import sys
 
@@ -77,11 +78,14 @@ def test_ecos_in_a_fresh_process_outside_the_repository(exported_ssp, master_res
               "from cosim.ssp_hosts import run_ecos_ssp\n"
               f"r = run_ecos_ssp({str(exported_ssp)!r}, {STOP!r}, {STEP!r})\n"
               "np.save('x1.npy', r['plant.body_displacement'])\n"
-              "print(sorted(m for m in sys.modules if m.startswith(('fmu_', 'road_player', "
-              "'input_delay', 'quarter_car', 'suspension_controller'))))\n")
+              "print(sorted(m for m in sys.modules if m.startswith('ftsc_') and m.endswith("
+              "'_slave')))\n")
     proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "road_player_slave" in proc.stdout and "input_delay_slave" in proc.stdout
+    # Each FMU's slave under the name unique to its build (cosim.isolation).
+    for stem in ("road_player_slave", "input_delay_slave", "quarter_car_plant_slave",
+                 "suspension_controller_slave"):
+        assert re.search(rf"'ftsc_[0-9a-f]{{12}}_{stem}'", proc.stdout), proc.stdout
     x1 = np.load(tmp_path / "x1.npy")
     np.testing.assert_array_equal(x1, master_result.signals["body_displacement"])
