@@ -7,14 +7,35 @@ dependencies into the model description, which pythonfmu 0.7.0 cannot
 express. The slave classes stay thin: they copy inputs into a pure numerical
 core, call it, and copy outputs out.
 
-Error handling: pythonfmu turns an uncaught Python exception into
-``fmi2Fatal``. The base class therefore catches every exception raised while
-stepping, logs it through the FMI logger and returns ``False`` from
-``do_step`` (``fmi2Discard``), so a host can stop cleanly.
+Statuses. pythonfmu 0.7.0 offers a Python slave three outcomes: ``fmi2OK``,
+``fmi2Discard`` (``do_step`` returns False; the FMU then reports itself
+terminated, and ``fmpy.simulate_fmu`` ends the run there as if it were
+complete) and ``fmi2Fatal`` (an exception reaches pythonfmu); ``fmi2Error`` is
+out of reach. The base class uses them so that a host learns of a failure at
+the call that caused it:
+
+* numerical trouble of a step -- a non-finite input, a non-finite value arising
+  inside the step -- is ``fmi2Discard`` with the reason logged as an Error, the
+  outputs held (checklist item 12: never Fatal for data);
+* a refusal -- parameters out of range at ``fmi2ExitInitializationMode``, an
+  illegal calling sequence, a step size the FMU cannot honour -- and any
+  unexpected exception is ``fmi2Fatal``, the closest status to ``fmi2Error``
+  pythonfmu can return: the reason is logged as an Error first, then the
+  exception :class:`FmiRefusal` is raised into pythonfmu.
+
+Fatal followed by ``fmi2FreeInstance`` is safe. pythonfmu's handler of a Python
+exception releases its references to the slave class, the slave and its log
+queue without forgetting them, and ``fmi2FreeInstance`` releases them a second
+time (a crash at a later garbage collection, seen here). Before any exception
+leaves the slave, :func:`pin_for_fatal` therefore adds one reference to each
+of the three, which the second release consumes. A host that never frees the
+instance after Fatal (as the standard asks) keeps it alive: a bounded leak.
 """
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import math
 import traceback
 from dataclasses import dataclass
@@ -29,6 +50,21 @@ _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False, "String": ""}
 
 #: Longest log message passed to a host; longer ones are cut (hosts with fixed buffers).
 MAX_LOG_MESSAGE = 2000
+
+_INCREF = ctypes.pythonapi.Py_IncRef
+_INCREF.argtypes = [ctypes.py_object]
+_INCREF.restype = None
+
+
+class FmiRefusal(Exception):
+    """Raised into pythonfmu to end an FMI call with ``fmi2Fatal`` (see the module)."""
+
+
+def pin_for_fatal(slave: Fmi2Slave) -> None:
+    """One extra reference to what pythonfmu releases twice after an exception: the
+    slave's class, the slave and its log queue (see the module docstring)."""
+    for obj in (type(slave), slave, slave.log_queue):
+        _INCREF(obj)
 
 
 @dataclass(frozen=True)
@@ -128,6 +164,19 @@ class TableSlave(Fmi2Slave):
     def log_warning(self, message: str) -> None:
         self.log(safe_log_text(message), Fmi2Status.warning)
 
+    def refuse(self, message: str) -> None:
+        """Log ``message`` as an Error and end the current FMI call with ``fmi2Fatal``."""
+        self.log_error(f"{self.instance_name}: {message}")
+        pin_for_fatal(self)
+        raise FmiRefusal(message)
+
+    def _fatal_from(self, what: str, exc: BaseException) -> FmiRefusal:
+        """Log an unexpected exception and turn it into a pinned :class:`FmiRefusal`."""
+        self.log_error(f"{self.instance_name}: {what} failed: {type(exc).__name__}: {exc}\n"
+                       f"{traceback.format_exc(limit=3)}")
+        pin_for_fatal(self)
+        return FmiRefusal(f"{what} failed: {type(exc).__name__}: {exc}")
+
     # -- FMI calls -------------------------------------------------------------
     def setup_experiment(self, start_time: float, stop_time=None, tolerance=None):
         self._start_time = float(start_time)
@@ -136,16 +185,14 @@ class TableSlave(Fmi2Slave):
         self._phase = "initialization"
 
     def exit_initialization_mode(self):
-        # An exception raised into pythonfmu becomes fmi2Fatal, and freeing an instance
-        # after that crashed the host process here; so the failure is logged with Error
-        # status and the instance refuses every step instead.
+        # Refused parameters end the call with fmi2Fatal (pythonfmu has no fmi2Error), the
+        # message naming each parameter, its value and the allowed range logged first.
         try:
             self.initialize()
         except Exception as exc:
             self._phase = "failed"
             self._failure = f"initialisation failed: {exc}"
-            self.log_error(f"{self.instance_name}: {self._failure}")
-            return
+            self.refuse(self._failure)
         self._phase = "stepping"
         self._expected_time = self._start_time
 
@@ -155,22 +202,20 @@ class TableSlave(Fmi2Slave):
         self._phase = "terminated"
 
     def do_step(self, current_time: float, step_size: float) -> bool:
+        # One test for the usual case: stepping, 0 < h < inf, t at the expected point
+        # (NaN fails every comparison); the reasons are sorted out only on failure.
+        if not (self._phase == "stepping" and 0.0 < step_size < math.inf
+                and abs(current_time - self._expected_time) <= self.TIME_TOLERANCE * step_size):
+            self.refuse(self._refusal(current_time, step_size))
         try:
-            # One test for the usual case: stepping, 0 < h < inf, t at the expected point
-            # (NaN fails every comparison); the reasons are sorted out only on failure.
-            if not (self._phase == "stepping" and 0.0 < step_size < math.inf
-                    and abs(current_time - self._expected_time)
-                    <= self.TIME_TOLERANCE * step_size):
-                self.log_error(f"{self.instance_name}: {self._refusal(current_time, step_size)}")
-                return False
             if self.step(current_time, step_size) is False:
-                return False
-            self._expected_time = current_time + step_size
-            return True
+                return False  # numerical trouble, logged by the step: fmi2Discard
+        except FmiRefusal:
+            raise
         except Exception as exc:
-            self.log_error(f"{self.instance_name}: doStep at t = {current_time!r} s failed: "
-                           f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=3)}")
-            return False
+            raise self._fatal_from(f"doStep at t = {current_time!r} s", exc) from exc
+        self._expected_time = current_time + step_size
+        return True
 
     def _refusal(self, current_time: float, step_size: float) -> str:
         """Why ``doStep(current_time, step_size)`` is refused."""
@@ -254,7 +299,8 @@ class TableSlave(Fmi2Slave):
         for vr in key:
             if (vr not in self._names or self._types[vr] != "Real"
                     or self._causalities[vr] == "output"):
-                raise TypeError(f"Variable with valueReference={vr} is not a settable Real.")
+                self.refuse(f"setReal: the variable with value reference {vr} is not a "
+                            f"settable Real.")
         names = tuple(self._names[vr] for vr in key)
         plain = not any(hasattr(getattr(type(self), name, None), "__set__") for name in names)
         return names, plain
@@ -264,7 +310,7 @@ class TableSlave(Fmi2Slave):
 
         for vr in key:
             if self._types.get(vr) != "Real":
-                raise TypeError(f"Variable with valueReference={vr} is not of type Real!")
+                self.refuse(f"getReal: the variable with value reference {vr} is not a Real.")
         if any(vr in self._custom for vr in key):
             getters = [self.vars[vr].getter for vr in key]
             return lambda: [float(g()) for g in getters]
@@ -286,3 +332,27 @@ class TableSlave(Fmi2Slave):
     def parameter_values(self) -> dict[str, Any]:
         """Current values of every parameter, by name."""
         return {v.name: getattr(self, v.name) for v in self.VARIABLES if v.causality == "parameter"}
+
+
+def _pinning(method):
+    """``method`` with :func:`pin_for_fatal` before any exception leaves it."""
+
+    @functools.wraps(method)
+    def call(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except BaseException:
+            pin_for_fatal(self)
+            raise
+
+    return call
+
+
+# The FMI calls that do not pin themselves (do_step, exit_initialization_mode, get_real and
+# set_real call ``refuse``): an exception from any of them still leaves fmi2Fatal followed by
+# fmi2FreeInstance safe.
+for _name in ("setup_experiment", "enter_initialization_mode", "terminate", "get_integer",
+              "get_boolean", "get_string", "set_integer", "set_boolean", "set_string",
+              "_get_fmu_state", "_set_fmu_state"):
+    setattr(TableSlave, _name, _pinning(getattr(TableSlave, _name)))
+del _name

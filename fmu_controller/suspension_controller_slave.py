@@ -26,7 +26,8 @@ import numpy as np
 
 from fmu_common.slave import TableSlave, Variable
 from fmu_controller.core import AdaptiveSuspensionController
-from fmu_controller.errors import ControllerConfigurationError
+from fmu_controller.errors import (ControllerConfigurationError, ControllerDivergenceError,
+                                   ControllerStepError)
 from fmu_controller.parameters import ControllerParameters
 
 _D = ControllerParameters()
@@ -216,7 +217,15 @@ class SuspensionController(TableSlave):
         if self.core is None:
             self._build_core(step_size)
         core = self.core
-        core.step(*x, step_size)
+        try:
+            core.step(*x, step_size)
+        except ControllerStepError as exc:  # another step size than the first: fmi2Fatal
+            self.refuse(f"{exc} The controller's filters are discretised for the step of its "
+                        f"first doStep (canHandleVariableCommunicationStepSize = false).")
+        except ControllerDivergenceError as exc:  # numerical trouble: fmi2Discard
+            self.log_error(f"{self.instance_name}: {exc} The step is discarded and the last "
+                           f"force command is held.")
+            return False
         (self.actuator_force, self.actuator_force_rate, self.S, self.r, self.e_u,
          self.regression_target, self.W_norm, self.O_norm, self.lambda_min_H) = core.diagnostics()
         np.copyto(self._weights_shown, self._weights_of_core)  # held if a later step fails

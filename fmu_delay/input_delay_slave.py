@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 from fmu_common.slave import TableSlave, Variable
-from fmu_delay.delay_line import DelayLine, compensated_delay
+from fmu_delay.delay_line import DelayConfigurationError, DelayLine, compensated_delay
 
 _PARAMETERS = (
     Variable("delay", "Real", "parameter", 0.04,
@@ -84,11 +84,14 @@ class InputDelay(TableSlave):
                            f"t = {current_time!r} s; the step is discarded.")
             return False
         if self.core is None:
-            self._build(step_size)
+            try:
+                self._build(step_size)
+            except DelayConfigurationError as exc:  # this step cannot be honoured: fmi2Fatal
+                self.refuse(str(exc))
         elif abs(step_size - self.core.step) > 1e-9 * self.core.step:
-            self.log_error(f"{self.instance_name}: doStep with step size {step_size!r} s after "
-                           f"steps of {self.core.step!r} s; the delay line needs a fixed step.")
-            return False
+            self.refuse(f"doStep with step size {step_size!r} s after steps of "
+                        f"{self.core.step!r} s; the delay line needs a fixed step "
+                        f"(canHandleVariableCommunicationStepSize = false).")
         self.u_delayed = self.core.push(float(self.u))
         return True
 

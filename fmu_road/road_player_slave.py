@@ -6,11 +6,17 @@ Timing. After initialisation and after every ``doStep`` ending at
 ``road_velocity`` = (z_r(t_k+1) - z_r(t_k))/h, the road for the step that
 starts at t_k -- what the project's master sets on the plant. The time comes
 from the step counter and the ``step_size`` parameter, never from summing
-step sizes; a ``doStep`` with another step size is refused (the slope would
-refer to a different step). The FMU has no inputs.
+step sizes. A master that did not set ``step_size`` to its step (fmpy's
+``simulate_fmu`` with its default output interval, say) is followed: when the
+first ``doStep`` has another step size, the player samples the road at that
+step from then on, with a logged warning (only the slope output before that
+first step was over ``step_size``). A later change of the step size is refused
+with ``fmi2Fatal``. The FMU has no inputs.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 from fmu_common.slave import TableSlave, Variable
 from fmu_road.road_profile import ROADS, RoadPlayerParameters, RoadProfile
@@ -77,17 +83,30 @@ class RoadPlayer(TableSlave):
 
     def step(self, current_time: float, step_size: float) -> bool:
         if not self.core.accepts_step(step_size):
-            self.log_error(f"{self.instance_name}: doStep with step size {step_size!r} s, but "
-                           f"the road slope is defined over step_size = "
-                           f"{self.core.params.step_size!r} s; set the parameter step_size to "
-                           f"the master's step.")
-            return False
+            if self._k:
+                self.refuse(f"doStep with step size {step_size!r} s after steps of "
+                            f"{self.core.params.step_size!r} s; the road player needs a fixed "
+                            f"step (canHandleVariableCommunicationStepSize = false).")
+            self.log_warning(f"{self.instance_name}: the first doStep has step size "
+                             f"{step_size!r} s, the parameter step_size is "
+                             f"{self.core.params.step_size!r} s; the road is sampled at steps of "
+                             f"{step_size!r} s from now on (the slope output before this step "
+                             f"was over step_size). Set step_size to the master's step to avoid "
+                             f"this.")
+            self._adopt_step(step_size)
         self._k += 1
         self._copy_outputs()
         return True
 
+    def _adopt_step(self, step_size: float) -> None:
+        """Sample the road at the communication step the master actually uses."""
+        self.core = RoadProfile(dataclasses.replace(self.core.params, step_size=step_size),
+                                self._start_time, self.resources)
+
     def core_state(self) -> dict:
-        return {"k": self._k}
+        return {"k": self._k, "step_size": self.core.params.step_size}
 
     def load_core_state(self, state: dict) -> None:
         self._k = int(state["k"])
+        if state.get("step_size", self.core.params.step_size) != self.core.params.step_size:
+            self._adopt_step(float(state["step_size"]))

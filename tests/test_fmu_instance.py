@@ -50,5 +50,5 @@ def test_a_refused_step_raises_with_the_fmu_message(plant_fmu):
     with FMUInstance(plant_fmu, "plant") as plant:
         plant.initialize(0.0, 1.0, {})
         port = plant.real_port(INPUTS, OUTPUTS)
-        with pytest.raises(FMUStepError, match=r"doStep returned Discard.*expected 0\.0 s"):
+        with pytest.raises(FMUStepError, match=r"doStep returned Fatal.*expected 0\.0 s"):
             port.step(0.5, 1e-3)  # not the communication point the plant is at
