@@ -100,28 +100,43 @@ FMU_SOURCES: dict[str, FmuSource] = {
 }
 
 
-def _package_dir(name: str) -> Path:
+def package_dir(name: str) -> Path:
+    """The folder of the installed package ``name`` (what a build bundles by default)."""
     return Path(importlib.import_module(name).__file__).resolve().parent
 
 
-def build_fmu(name: str, out_dir: str | Path = "build/fmus") -> Path:
-    """Build one FMU by model identifier into ``out_dir`` and return its path."""
+def build_fmu(name: str, out_dir: str | Path = "build/fmus",
+              source_root: str | Path | None = None) -> Path:
+    """Build one FMU by model identifier into ``out_dir`` and return its path.
+
+    ``source_root`` is a folder holding the FMU's packages (``fmu_common``,
+    ``fmu_controller`` ...) to bundle instead of the installed ones, e.g. a modified
+    copy; the FMU's interface (its variable table) is the installed one's.
+    """
     if name not in FMU_SOURCES:
         raise ConfigurationError(
             f"Unknown FMU {name!r}; the project builds {', '.join(sorted(FMU_SOURCES))}.")
     source = FMU_SOURCES[name]
     module = importlib.import_module(source.module)
-    return build_script(Path(module.__file__).resolve(),
-                        getattr(module, source.model_identifier), source, out_dir)
+    script = Path(module.__file__).resolve()
+    if source_root is not None:
+        package, stem = source.module.rsplit(".", 1)
+        script = Path(source_root) / package.replace(".", "/") / f"{stem}.py"
+    return build_script(script, getattr(module, source.model_identifier), source, out_dir,
+                        source_root=source_root)
 
 
 def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Path,
-                 embed_paths: bool = True) -> Path:
+                 embed_paths: bool = True, exit_fix: bool = True,
+                 source_root: str | Path | None = None) -> Path:
     """Build the slave ``slave_class`` defined in ``script``, bundling ``source.packages``.
 
     Used for the project's FMUs and for test-only FMUs built from other scripts.
     ``embed_paths`` records where this Python finds numpy inside the FMU
-    (:func:`cosim.host_support.embed_python_paths`).
+    (:func:`cosim.host_support.embed_python_paths`); ``exit_fix=False`` leaves
+    pythonfmu's native library as it ships (only to show what the fix prevents);
+    ``source_root`` is where the bundled packages are taken from (default: the
+    installed packages).
     """
     from pythonfmu.builder import FmuBuilder
 
@@ -132,8 +147,8 @@ def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Pa
         staged = []
         for pkg in source.packages:
             dst = Path(tmp) / pkg
-            shutil.copytree(_package_dir(pkg), dst,
-                            ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            src = Path(source_root) / pkg if source_root is not None else package_dir(pkg)
+            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
             staged.append(dst)
         path = FmuBuilder.build_FMU(script, dest=out_dir, project_files=staged)
     # pythonfmu leaves the script's folder on sys.path; take it off again.
@@ -145,7 +160,8 @@ def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Pa
         from .host_support import embed_python_paths
 
         embed_python_paths(path)  # a non-Python host then needs no PYTHONPATH
-    patch_native_libraries(path)
+    if exit_fix:
+        patch_native_libraries(path)
     prefix = isolation.isolate(path)
     logger.info("built %s (modules under %s)", path, prefix)
     return path

@@ -199,3 +199,67 @@ def test_host_env_command_prints_the_preload_line(fmus, capsys):
     assert f"export LD_PRELOAD={host_support.libpython_path()}" in text
     # The project's FMUs carry the numpy location (embed_python_paths at build time).
     assert "PYTHONPATH: not needed (the FMU appends" in text
+
+
+_SITECUSTOMIZE = '''"""Imported by the embedded interpreter at start-up: leaves a mark when it finalises."""
+import atexit
+import os
+
+
+def _mark():
+    with open(os.environ["FTSC_FINALISED_MARK"], "w") as fh:
+        fh.write("finalised")
+
+
+atexit.register(_mark)
+'''
+
+
+def _finalisation_env(tmp_path: Path, **extra) -> tuple[dict, Path]:
+    """An environment whose embedded interpreter writes a mark file when Py_Finalize runs
+    its atexit handlers (a sitecustomize module on PYTHONPATH)."""
+    site_dir = tmp_path / "site"
+    site_dir.mkdir()
+    (site_dir / "sitecustomize.py").write_text(_SITECUSTOMIZE)
+    mark = tmp_path / "finalised.txt"
+    return _clean_env(PYTHONPATH=str(site_dir), FTSC_FINALISED_MARK=str(mark), **extra), mark
+
+
+@pytest.mark.parametrize("kind", ["host-env", "standalone"])
+def test_a_c_host_that_starts_python_finalises_it_and_exits_0(c_host, fmus, sensor_file,
+                                                               tmp_path, fmpy_driven, kind):
+    """Without onLibraryUnload (cosim.exit_fix) the PyState's static destructor still
+    finalises the interpreter the FMU started: no hang, no skipped finalisation, and no
+    touch of freed memory inside the FMU binary (memcheck)."""
+    from _valgrind import memcheck
+
+    fmu = fmus["SuspensionController"]
+    extra = {}
+    if kind == "standalone":
+        why = host_support.standalone_tools()
+        if why:
+            pytest.skip(f"make_standalone cannot run here: {why}")
+        fmu = tmp_path / "SuspensionController.fmu"
+        shutil.copyfile(fmus["SuspensionController"], fmu)
+        host_support.make_standalone(fmu)
+    else:
+        extra = host_support.host_env(fmu).variables()
+    env, mark = _finalisation_env(tmp_path, **extra)
+    proc, data = _run(c_host, fmu, sensor_file, tmp_path, env)
+    assert proc.returncode == 0, proc.stderr
+    np.testing.assert_array_equal(data[:, 1:], fmpy_driven)
+    assert mark.read_text() == "finalised"
+
+    mark.unlink()
+    unzipped = tmp_path / "unzipped"  # as _run left it
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    binary = unzipped / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    cmd = [str(c_host), str(binary), md.guid, (unzipped / "resources").as_uri(), str(sensor_file),
+           str(tmp_path / "memcheck_out.csv"), repr(STEP), "50",
+           ",".join(str(vr[n]) for n in SENSORS), ",".join(str(vr[n]) for n in OUTPUTS),
+           f"{vr['tau_nominal']}={DELAY!r}"]
+    proc, errors = memcheck(cmd, tmp_path / "memcheck.xml", env=env, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert mark.read_text() == "finalised"
+    assert errors == [], "\n\n".join(map(str, errors))
