@@ -243,8 +243,8 @@ class FMUInstance:
                    time=start_time)
         self._initialized = True
         if self._errors_logged:
-            # The project's FMUs report refused parameters this way (pythonfmu cannot
-            # return fmi2Error from exitInitializationMode).
+            # An FMU that logs an Error but returns OK has refused something all the same
+            # (the project's FMUs return fmi2Fatal; older builds of them did this).
             raise FMUStepError(self.name, start_time, "exitInitializationMode reported an error."
                                f"{self._recent_text()}")
 
@@ -262,10 +262,10 @@ class FMUInstance:
                     logger.debug("terminate of %s failed: %s", self.name, exc)
             try:
                 if self._fatal:
-                    # The standard allows no call after fmi2Fatal; freeing a pythonfmu
-                    # instance after Fatal (and unloading its library) crashed the process
-                    # at a later garbage collection here. The instance and its library are
-                    # left loaded: a bounded leak instead of a crash.
+                    # The standard allows no call after fmi2Fatal. (Stock pythonfmu releases
+                    # three references twice when freed after Fatal, a crash at a later
+                    # garbage collection; the project's FMUs compensate, other FMUs may not.)
+                    # The instance and its library are left loaded: a bounded leak.
                     logger.warning("FMU %s returned Fatal: its instance is not freed.", self.name)
                     _LEAKED.append(fmu)
                 elif self._instantiated:
