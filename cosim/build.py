@@ -31,13 +31,13 @@ import logging
 import shutil
 import sys
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from . import exit_fix, isolation
 from .errors import ConfigurationError
+from .fmu_archive import read_archive, write_archive
 
 logger = logging.getLogger(__name__)
 
@@ -169,12 +169,11 @@ def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Pa
 
 def patch_native_libraries(fmu_path: Path) -> None:
     """Apply :func:`cosim.exit_fix.patch_exit_handler` to the FMU's Linux binaries."""
-    with zipfile.ZipFile(fmu_path) as zf:
-        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries = read_archive(fmu_path)
     for name, data in entries.items():
         if name.startswith("binaries/linux64/") and name.endswith(".so"):
             entries[name] = exit_fix.patch_exit_handler(data, f"{fmu_path.name}:{name}")
-    isolation.write_archive(fmu_path, entries)
+    write_archive(fmu_path, entries)
 
 
 def build_all(out_dir: str | Path = "build/fmus") -> dict[str, Path]:
@@ -188,8 +187,7 @@ def _fmt(value: float) -> str:
 
 def complete_model_description(fmu_path: Path, variables, source: FmuSource) -> None:
     """Rewrite ``modelDescription.xml`` inside ``fmu_path`` (see the module docstring)."""
-    with zipfile.ZipFile(fmu_path) as zf:
-        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries = read_archive(fmu_path)
     root = ET.fromstring(entries["modelDescription.xml"])
     by_name = {v.name: v for v in variables}
 
@@ -244,8 +242,4 @@ def complete_model_description(fmu_path: Path, variables, source: FmuSource) -> 
 
     ET.indent(root)
     entries["modelDescription.xml"] = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-    tmp = fmu_path.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries.items():
-            zf.writestr(name, data)
-    tmp.replace(fmu_path)
+    write_archive(fmu_path, entries)

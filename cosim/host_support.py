@@ -35,6 +35,7 @@ from importlib import util as importlib_util
 from pathlib import Path
 
 from .errors import ConfigurationError, CosimError
+from .fmu_archive import read_archive, write_archive
 
 #: Name of the helper library that promotes libpython to the global scope.
 PYGLOBAL_LIBRARY = "libftsc_pyglobal.so"
@@ -288,8 +289,7 @@ def embed_python_paths(fmu_path: str | Path) -> list[str]:
         f"    for _p in _PATHS:\n"
         f"        if _os.path.isdir(_p) and _p not in _sys.path:\n"
         f"            _sys.path.append(_p)\n")
-    with zipfile.ZipFile(fmu_path) as zf:
-        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries = read_archive(fmu_path)
     module = entries["resources/slavemodule.txt"].decode().strip()
     script = f"resources/{module}.py"
     source = entries[script].decode()
@@ -298,19 +298,8 @@ def embed_python_paths(fmu_path: str | Path) -> list[str]:
         entries[script] = _insert_after_future(source, marker).encode()
     entries[f"resources/{helper}.py"] = code.encode()
     entries[f"resources/{helper}.json"] = json.dumps(record, indent=1).encode()
-    _rewrite(fmu_path, entries)
+    write_archive(fmu_path, entries)
     return paths
-
-
-def _rewrite(fmu_path: Path, entries: dict[str, bytes]) -> None:
-    tmp = fmu_path.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries.items():
-            info = zipfile.ZipInfo(name)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o755 << 16 if name.endswith(".so") else 0o644 << 16
-            zf.writestr(info, data)
-    tmp.replace(fmu_path)
 
 
 def standalone_tools() -> str | None:
@@ -336,8 +325,7 @@ def make_standalone(fmu_path: str | Path) -> Path:
         raise CosimError(f"Cannot make {fmu_path.name} standalone: {why}.")
     model = _model_identifier(fmu_path)
     lib = libpython_path()
-    with zipfile.ZipFile(fmu_path) as zf:
-        entries = {info.filename: zf.read(info.filename) for info in zf.infolist()}
+    entries = read_archive(fmu_path)
     binary = f"binaries/linux64/{model}.so"
     with tempfile.TemporaryDirectory(prefix="ftsc_standalone_") as tmp:
         tmp = Path(tmp)
@@ -352,7 +340,7 @@ def make_standalone(fmu_path: str | Path) -> Path:
         _run(["patchelf", "--set-rpath", f"$ORIGIN:{lib.parent}", str(so)])
         entries[binary] = so.read_bytes()
         entries[f"binaries/linux64/{PYGLOBAL_LIBRARY}"] = helper.read_bytes()
-    _rewrite(fmu_path, entries)
+    write_archive(fmu_path, entries)
     return fmu_path
 
 

@@ -47,6 +47,7 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from .errors import ConfigurationError
+from .fmu_archive import read_archive, write_archive
 
 #: Every build prefix: ``ftsc_`` and 12 hex digits of the content digest.
 PREFIX_PATTERN = re.compile(r"^ftsc_[0-9a-f]{12}$")
@@ -56,22 +57,6 @@ _VOLATILE_ATTRIBUTES = ("guid", "generationDateAndTime")
 
 class IsolationError(ConfigurationError):
     """The FMU's sources use an import form the isolation cannot rewrite."""
-
-
-def read_archive(fmu_path: Path) -> dict[str, bytes]:
-    with zipfile.ZipFile(fmu_path) as zf:
-        return {info.filename: zf.read(info.filename) for info in zf.infolist()}
-
-
-def write_archive(fmu_path: Path, entries: dict[str, bytes]) -> None:
-    tmp = fmu_path.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
-        for name, data in entries.items():
-            info = zipfile.ZipInfo(name)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o755 << 16 if name.endswith((".so", ".dll")) else 0o644 << 16
-            zf.writestr(info, data)
-    tmp.replace(fmu_path)
 
 
 def content_digest(entries: dict[str, bytes]) -> str:
