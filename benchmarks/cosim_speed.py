@@ -4,7 +4,7 @@ Prints, all measured in this process (best of 7 unless said otherwise; the machi
 shared and noisy, the best run is the one least disturbed):
 
 * wall time per simulated second of the full co-simulation (master + both FMUs), of the
-  same cores in a plain Python loop without FMI (``cosim.plain_loop``), and their ratio;
+  same cores in a plain Python loop without FMI (``cosim.engine.plain_loop``), and their ratio;
 * a breakdown per step, each part measured on its own: the controller core and the plant
   core (alone, on the inputs of a real run), the six FMI calls of a step (the loop's call
   sequence on the two FMUs without the master, minus the cores), and the master's
@@ -29,11 +29,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.build import FmuSource, build_fmu, build_script
-from cosim.controllers import SCALAR_DIAGNOSTICS, make_controller
-from cosim.fmu_instance import FMUInstance
-from cosim.master import SENSOR_CONNECTIONS, Experiment, run
-from cosim.plain_loop import run_plain
+from cosim.build.fmus import FmuSource, build_fmu, build_script
+from cosim.engine.controllers import SCALAR_DIAGNOSTICS, make_controller
+from cosim.engine.experiment import Experiment
+from cosim.engine.fmu_instance import FMUInstance
+from cosim.engine.master import SENSOR_CONNECTIONS, run
+from cosim.engine.plain_loop import run_plain
 from cosim.roads import make_road
 from fmu_controller.core import AdaptiveSuspensionController
 from fmu_controller.parameters import ControllerParameters

@@ -4,7 +4,7 @@ Runs a small ``fmpy.ssp`` closed loop (the four FMUs of ``cosim export-ssp`` in 
 master) and a short ``cosim run`` in many fresh processes each, and counts the processes
 that did not exit cleanly: killed by a signal (an abort from glibc's heap checks is
 SIGABRT), or a heap-corruption message on stderr. With the exit fix of
-``cosim.exit_fix`` both counts must be 0; ``--stock`` builds the FMUs without it, to
+``cosim.build.exit_fix`` both counts must be 0; ``--stock`` builds the FMUs without it, to
 measure what the fix prevents.
 
     python benchmarks/exit_stress.py [--runs 200] [--workers 2] [--stock]
@@ -32,7 +32,7 @@ _CORRUPTION = ("corrupted", "double free", "free(): invalid", "malloc(): ", "Seg
 def build(folder: Path, stock: bool) -> dict[str, Path]:
     import importlib
 
-    from cosim.build import FMU_SOURCES, build_script
+    from cosim.build.fmus import FMU_SOURCES, build_script
 
     fmus = {}
     for name, source in FMU_SOURCES.items():
@@ -74,9 +74,9 @@ def main(argv=None) -> int:
     parser.add_argument("--stock", action="store_true",
                         help="build the FMUs without the exit fix (to see what it prevents)")
     args = parser.parse_args(argv)
-    from cosim.master import Experiment
+    from cosim.engine.experiment import Experiment
+    from cosim.interop.ssp import export_ssp, loop_spec
     from cosim.roads import BumpRoad
-    from cosim.ssp import export_ssp, loop_spec
 
     with tempfile.TemporaryDirectory(prefix="exit_stress_") as tmp:
         tmp = Path(tmp)

@@ -41,7 +41,7 @@ def main(argv=None):
     parser.add_argument("--road", default="iso8608-C")
     parser.add_argument("--durations", default="60,3600", help="simulated seconds, comma separated")
     args = parser.parse_args(argv)
-    from cosim.build import build_all
+    from cosim.build.fmus import build_all
 
     work = Path(tempfile.mkdtemp(prefix="long_drive_"))
     fmu_dir = str(next(iter(build_all(work / "fmus").values())).parent)

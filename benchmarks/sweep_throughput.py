@@ -56,7 +56,7 @@ def ceiling(n_processes: int, tasks: int) -> float:
 
 
 def _pool_run(args):
-    from cosim.sweep import execute_run
+    from cosim.sweep.execute import execute_run
 
     run, fmus = args
     return execute_run(run, fmus)
@@ -78,7 +78,7 @@ def dask_rate(n_workers: int, runs, fmus) -> tuple[float, float]:
     """Runs per second on a warmed-up local Dask cluster, and the busy fraction of the workers."""
     from distributed import wait
 
-    from cosim.sweep_dask import FMUDistributor, dask_client, run_remote
+    from cosim.sweep.cluster import FMUDistributor, dask_client, run_remote
 
     distributor = FMUDistributor(fmus)
     with dask_client(workers=n_workers) as client:
@@ -99,7 +99,7 @@ def dask_rate(n_workers: int, runs, fmus) -> tuple[float, float]:
 
 def end_to_end(n_workers: int, spec, fmus) -> tuple[float, float]:
     """``(total seconds, runs per second while running)`` of :func:`cosim.sweep.run_sweep`."""
-    from cosim.sweep import run_sweep
+    from cosim.sweep.execute import run_sweep
 
     result = run_sweep(spec, fmus, workers=n_workers, progress=False)
     assert result.n_errors == 0
@@ -124,8 +124,8 @@ def main(argv=None) -> None:
                              "median are reported (default 5)")
     args = parser.parse_args(argv)
 
-    from cosim.build import build_fmu
-    from cosim.sweep import SWEEP_FMUS, expand, spec_from_dict, validate
+    from cosim.build.fmus import build_fmu
+    from cosim.sweep.execute import SWEEP_FMUS, expand, spec_from_dict, validate
 
     spec = spec_from_dict({
         "run": {"road": "iso8608-C", "controller": "ft", "speed": 20.0, "delay": 0.04,

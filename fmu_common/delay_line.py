@@ -10,15 +10,18 @@ interpolation of the samples otherwise (for a signal with bounded second
 derivative the error is at most :math:`h^2 \max|\ddot u| / 8`). The history
 before the first sample is ``initial_value``.
 
-Used by the co-simulation master (:class:`cosim.delay.DelayBuffer`) and by the
-``InputDelay`` FMU (:mod:`fmu_delay`), so both realise the same delay bit for bit.
+The one home of the delay arithmetic: :func:`split_delay` (whole steps and fraction,
+with the tolerance for a whole number of steps) serves :class:`DelayLine`, used by the
+co-simulation master (:class:`cosim.engine.delay.DelayBuffer`) and by the ``InputDelay``
+FMU (:mod:`fmu_delay`), so both realise the same delay bit for bit, and the controller's
+output history of its delay compensator (:class:`fmu_controller.delay.OutputHistory`).
 """
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["DelayLine", "DelayConfigurationError", "WHOLE_STEP_RTOL"]
+__all__ = ["DelayLine", "DelayConfigurationError", "WHOLE_STEP_RTOL", "split_delay"]
 
 #: Relative tolerance for treating d/h as a whole number of steps.
 WHOLE_STEP_RTOL = 1e-9
@@ -26,6 +29,28 @@ WHOLE_STEP_RTOL = 1e-9
 
 class DelayConfigurationError(ValueError):
     """An unrealisable delay or step; the message says which and why."""
+
+
+def split_delay(delay: float, step: float) -> tuple[int, float]:
+    r""":math:`d / h = n + f`: the whole steps :math:`n \ge 0` and the fraction
+    :math:`0 \le f < 1` of a delay; within :data:`WHOLE_STEP_RTOL` of a whole number of
+    steps it is that number (0.04 s / 0.001 s is 40 steps, not 39 + 0.9999999999999996).
+
+    Raises :class:`DelayConfigurationError` for a delay that is not finite and >= 0, or a
+    step that is not finite and > 0.
+    """
+    if not (math.isfinite(delay) and delay >= 0):
+        raise DelayConfigurationError(
+            f"The input delay must be a finite number >= 0 s, got {delay!r}.")
+    if not (math.isfinite(step) and step > 0):
+        raise DelayConfigurationError(
+            f"The step size must be a finite number > 0 s, got {step!r}.")
+    ratio = delay / step
+    nearest = round(ratio)
+    if math.isclose(ratio, nearest, rel_tol=WHOLE_STEP_RTOL, abs_tol=WHOLE_STEP_RTOL):
+        return int(nearest), 0.0
+    whole = int(math.floor(ratio))
+    return whole, ratio - whole
 
 
 class DelayLine:
@@ -42,19 +67,7 @@ class DelayLine:
     """
 
     def __init__(self, delay: float, step: float, initial_value: float = 0.0):
-        if not (math.isfinite(delay) and delay >= 0):
-            raise DelayConfigurationError(
-                f"The input delay must be a finite number >= 0 s, got {delay!r}.")
-        if not (math.isfinite(step) and step > 0):
-            raise DelayConfigurationError(
-                f"The step size must be a finite number > 0 s, got {step!r}.")
-        ratio = delay / step
-        nearest = round(ratio)
-        if math.isclose(ratio, nearest, rel_tol=WHOLE_STEP_RTOL, abs_tol=WHOLE_STEP_RTOL):
-            self.whole_steps, self.fraction = int(nearest), 0.0
-        else:
-            self.whole_steps = int(math.floor(ratio))
-            self.fraction = ratio - self.whole_steps
+        self.whole_steps, self.fraction = split_delay(delay, step)
         self.delay, self.step, self.initial_value = delay, step, float(initial_value)
         self._size = self.whole_steps + 2
         self.reset()

@@ -14,8 +14,8 @@ step instants and linear interpolation between stored samples is exact. With
     U(t_k - \tau) = (1 - f)\,U_{k-n} + f\,U_{k-n-1}, \qquad U_j = 0 \text{ for } j < 0,
 
 i.e. the history before the start is :math:`U = U(0) = 0`, as (23) gives :math:`U(0) = 0`.
-A delay within :math:`10^{-9}` relative of a whole number of steps is treated as whole
-(so 0.04 s / 0.001 s is 40 steps, not 39 + 0.9999999999999996). The buffer holds the
+The split of :math:`\tau / h` into whole steps and a fraction, with its tolerance for a
+whole number of steps, is :func:`fmu_common.delay_line.split_delay`. The buffer holds the
 :math:`n + 2` newest samples, oldest first, in a ``collections.deque`` with that maximum
 length: appending drops the oldest sample, :math:`U_{k-n}` and :math:`U_{k-n-1}` are always
 at positions 1 and 0, and no index arithmetic runs per step. Its saved state uses the ring
@@ -25,16 +25,14 @@ buffer convention (samples and the index of the newest one).
 from __future__ import annotations
 
 import functools
-import math
 import operator
 from collections import deque
 
 import numpy as np
 
-__all__ = ["OutputHistory"]
+from fmu_common.delay_line import DelayConfigurationError, split_delay
 
-WHOLE_STEP_TOLERANCE = 1e-9
-"""Relative tolerance under which tau / h counts as a whole number of steps."""
+__all__ = ["OutputHistory"]
 
 
 class OutputHistory:
@@ -49,17 +47,10 @@ class OutputHistory:
     """
 
     def __init__(self, delay: float, step_size: float):
-        if not (math.isfinite(delay) and delay >= 0):
-            raise ValueError(f"The delay must be finite and >= 0; got {delay!r}.")
-        if not (math.isfinite(step_size) and step_size > 0):
-            raise ValueError(f"The step size must be finite and > 0; got {step_size!r}.")
-        steps = delay / step_size
-        nearest = round(steps)
-        if abs(steps - nearest) <= WHOLE_STEP_TOLERANCE * max(1.0, steps):
-            self.whole_steps, self.fraction = int(nearest), 0.0
-        else:
-            self.whole_steps = int(math.floor(steps))
-            self.fraction = steps - self.whole_steps
+        try:
+            self.whole_steps, self.fraction = split_delay(delay, step_size)
+        except DelayConfigurationError as exc:
+            raise ValueError(str(exc)) from None
         self.size = self.whole_steps + 2
         # values[-1] = U_k, values[1] = U_{k-n}, values[0] = U_{k-n-1}; always this object
         self._values = deque(maxlen=self.size)

@@ -26,8 +26,11 @@ import numpy as np
 
 from fmu_common.slave import TableSlave, Variable
 from fmu_controller.core import AdaptiveSuspensionController
-from fmu_controller.errors import (ControllerConfigurationError, ControllerDivergenceError,
-                                   ControllerStepError)
+from fmu_controller.errors import (
+    ControllerConfigurationError,
+    ControllerDivergenceError,
+    ControllerStepError,
+)
 from fmu_controller.parameters import ControllerParameters
 
 _D = ControllerParameters()

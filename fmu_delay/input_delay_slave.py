@@ -1,11 +1,11 @@
 """FMI 2.0 co-simulation slave ``InputDelay``: a thin wrapper over
-:class:`fmu_delay.delay_line.DelayLine`.
+:class:`fmu_common.delay_line.DelayLine`.
 
 Timing. A ``doStep`` from t_k to t_k+1 pushes the input u_k = U(t_k) set for it
 and leaves the output U(t_k+1 - tau). Without direct feedthrough the output at
 t_k+1 can only use inputs up to t_k -- the step that every FMU boundary costs
 under a Jacobi master -- so the line delays its samples by tau - coupling_steps*h
-(see :mod:`fmu_delay.delay_line`), and the FMU connected to the output receives
+(see :mod:`fmu_delay.compensation`), and the FMU connected to the output receives
 U(t - tau) at every communication point t. Before the first step the output is
 ``initial_output``, the history before t0.
 """
@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import math
 
+from fmu_common.delay_line import DelayConfigurationError, DelayLine
 from fmu_common.slave import TableSlave, Variable
-from fmu_delay.delay_line import DelayConfigurationError, DelayLine, compensated_delay
+from fmu_delay.compensation import compensated_delay
 
 _PARAMETERS = (
     Variable("delay", "Real", "parameter", 0.04,

@@ -19,8 +19,8 @@ Roads
 ``bump``
     The single bump of Sun, Gao & Kaynak (2013),
     :math:`z_r(t) = \frac{A}{2}\left(1 - \cos\frac{2\pi V t}{L}\right)` for
-    :math:`0 \le t \le L/V`, zero otherwise -- the same expression, evaluated
-    with the same numpy calls, as :class:`cosim.roads.BumpRoad`.
+    :math:`0 \le t \le L/V`, zero otherwise (:func:`bump_height`, which
+    :class:`cosim.roads.BumpRoad` calls too).
 ``table``
     A sampled profile ``time [s],height [m]`` (CSV with one header row),
     linearly interpolated; before the first sample and after the last one
@@ -38,13 +38,26 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["ROADS", "RoadPlayerParameters", "RoadProfile", "RoadConfigurationError",
-           "read_time_table"]
+           "bump_height", "read_time_table"]
 
 #: Road kinds the player knows.
 ROADS = ("flat", "bump", "table")
 
 #: Relative tolerance on the communication step (FMI masters pass e.g. 0.0009999999999994458).
 STEP_RELATIVE_TOLERANCE = 1e-9
+
+
+def bump_height(t, amplitude: float, length: float, speed: float) -> np.ndarray:
+    r"""The bump of Sun, Gao & Kaynak (2013) at the times ``t`` [s] (vectorised):
+    :math:`\frac{A}{2}(1 - \cos\frac{2\pi V t}{L})` for :math:`0 \le t \le L/V`, else 0.
+
+    The one definition of the bump: the ``RoadPlayer`` FMU and the project's master
+    (:class:`cosim.roads.BumpRoad`) both call it, so their heights agree bit for bit.
+    """
+    t = np.asarray(t, dtype=float)
+    inside = (t >= 0.0) & (t <= length / speed)
+    z = 0.5 * amplitude * (1.0 - np.cos(2.0 * np.pi * speed * t / length))
+    return np.where(inside, z, 0.0)
 
 
 class RoadConfigurationError(ValueError):
@@ -154,10 +167,7 @@ class RoadProfile:
         if p.road == "flat":
             return np.zeros_like(t)
         if p.road == "bump":
-            duration = p.length / p.speed
-            inside = (t >= 0.0) & (t <= duration)
-            z = 0.5 * p.amplitude * (1.0 - np.cos(2.0 * np.pi * p.speed * t / p.length))
-            return np.where(inside, z, 0.0)
+            return bump_height(t, p.amplitude, p.length, p.speed)
         return np.interp(t, self._t, self._z)
 
     def time(self, k: int) -> float:

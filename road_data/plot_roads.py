@@ -24,9 +24,9 @@ from scipy.signal import welch  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # the repository root, for the cosim package
 
-from cosim import iso8608  # noqa: E402
-from cosim.crg import read_crg_profile  # noqa: E402
-from cosim.paper_roads import bumpy_random_road, rough_straight_lane  # noqa: E402
+from cosim.roads import iso8608  # noqa: E402
+from cosim.roads.crg import read_crg_profile  # noqa: E402
+from cosim.roads.paper import bumpy_random_road, rough_straight_lane  # noqa: E402
 
 OUTPUT = HERE / "roads.png"
 BELGIAN_BLOCK = HERE / "belgian_block.crg"

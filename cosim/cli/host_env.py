@@ -1,0 +1,32 @@
+"""``cosim host-env FMU``: what a non-Python FMI host needs to run the FMU here."""
+
+from __future__ import annotations
+
+import json
+
+from cosim.cli.common import EXIT_FAILED, EXIT_OK
+from cosim.interop.host_support import host_env
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "host-env", help="print what a non-Python FMI host needs to run an FMU here",
+        description="Print the environment (LD_PRELOAD, PYTHONPATH) a C/C++ FMI host needs to "
+                    "run a pythonfmu FMU with this Python installation, as shell lines: "
+                    "eval \"$(cosim host-env FMU)\".")
+    p.add_argument("fmu", help="the .fmu file")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
+    return cmd_host_env
+
+
+def cmd_host_env(args) -> int:
+    env = host_env(args.fmu)
+    if args.json:
+        print(json.dumps({"fmu": str(env.fmu), "model_identifier": env.model_identifier,
+                          "python": env.python, "python_version": env.python_version,
+                          "libpython": str(env.libpython) if env.libpython else None,
+                          "third_party": env.third_party, "environment": env.variables(),
+                          "standalone": env.standalone, "problems": env.problems}, indent=2))
+    else:
+        print(env.text(), end="")
+    return EXIT_FAILED if env.problems else EXIT_OK

@@ -1,0 +1,34 @@
+"""``cosim reproduce``: the paper's section IV comparison and the studies it lacks."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+from cosim.cli.common import EXIT_OK, positive_int
+from cosim.study.reproduce import Settings, run_reproduction
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("reproduce", help="run the paper's section IV comparison and write "
+                                                "the figures, tables and report")
+    p.add_argument("--out", default="reproduction", help="output folder (default: reproduction)")
+    p.add_argument("--quick", action="store_true",
+                   help="a short version: 2 s runs and a coarse delay grid")
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="parallel processes (default: the machine's cores)")
+    p.add_argument("--fmu-dir", default=None, help="where to build the FMUs (default: OUT/fmus)")
+    return cmd_reproduce
+
+
+def cmd_reproduce(args) -> int:
+    settings = Settings.quick() if args.quick else Settings()
+    if args.workers is not None:
+        settings = dataclasses.replace(settings, workers=args.workers)
+    summary = run_reproduction(args.out, settings, fmu_dir=args.fmu_dir)
+    out = Path(args.out)
+    print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s")
+    for claim in summary["claims"]:
+        print(f"  {claim['id']} ({claim['figure']}): {claim['verdict']}")
+    print(f"wrote {out / 'report.md'}, {out / 'metrics.csv'}, {out / 'figures'}")
+    return EXIT_OK

@@ -1,0 +1,105 @@
+"""``cosim run``: one co-simulation, ``OUT/result.csv``, ``OUT/metrics.json`` and a summary."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from cosim import defaults
+from cosim.cli.common import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    fmu_paths,
+    non_negative_float,
+    positive_float,
+)
+from cosim.cli.settings import parse_settings
+from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, make_controller
+from cosim.engine.experiment import PAST_END_CHOICES, Experiment
+from cosim.engine.master import run
+from cosim.engine.point import POINT_FMUS
+from cosim.engine.results import json_ready
+from cosim.roads import make_road
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("run", help="run one co-simulation and write result.csv and "
+                                          "metrics.json")
+    p.add_argument("--controller", default=defaults.CONTROLLER, choices=tuple(CONTROLLER_PRESETS),
+                   help="controller: passive (U = 0), ft (the paper's finite-time law), emod, "
+                        "sigma, gradient, frozen, nocomp (ft without delay compensation) "
+                        f"(default: {defaults.CONTROLLER})")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="set a controller FMU parameter, e.g. --set Gamma=80 (repeatable)")
+    p.add_argument("--road", default=defaults.ROAD,
+                   help="road: flat, bump, bumpy-random, rough-lane, belgian-block, iso8608-A ... "
+                        "iso8608-H, or the path of a .csv profile or an OpenCRG .crg file "
+                        f"(default: {defaults.ROAD})")
+    p.add_argument("--seed", type=int, default=defaults.SEED,
+                   help="seed of the random roads (default: each road's documented seed)")
+    p.add_argument("--lateral-offset", type=float, default=0.0,
+                   help="lateral position v [m] of the long section of an OpenCRG road (default 0)")
+    p.add_argument("--speed", type=positive_float, default=defaults.SPEED,
+                   help="vehicle speed [m/s] for distance profiles and the bump "
+                        f"(default: {defaults.SPEED:g})")
+    p.add_argument("--delay", type=non_negative_float, default=defaults.DELAY,
+                   help=f"actuator input delay tau [s] (default: {defaults.DELAY:g})")
+    p.add_argument("--step", type=positive_float, default=defaults.STEP,
+                   help=f"communication step [s] (default: {defaults.STEP:g})")
+    p.add_argument("--stop-time", type=positive_float, default=defaults.STOP_TIME,
+                   help=f"stop time [s] (default: {defaults.STOP_TIME:g})")
+    p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default="error",
+                   help="a sampled road shorter than the run: error (default) or hold its last height")
+    p.add_argument("--record-weights", action="store_true",
+                   help="record the 64 FLS weights W_hat[i] in result.csv (default: only their "
+                        "norm W_norm and the other diagnostics)")
+    p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--fmu-dir", default=None,
+                   help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
+    return cmd_run
+
+
+def cmd_run(args) -> int:
+    out = Path(args.out)
+    road = make_road(args.road, speed=args.speed, duration=args.stop_time, seed=args.seed,
+                     lateral_offset=args.lateral_offset)
+    experiment = Experiment(road=road, stop_time=args.stop_time, step=args.step,
+                            delay=args.delay, past_end=args.road_past_end)
+    experiment.check()  # before any FMU is built
+    settings = parse_settings(args.set)
+    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    controller = make_controller(args.controller, fmus["SuspensionController"], args.delay,
+                                 settings)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path = out / "result.csv"
+    outputs = None if args.record_weights else SCALAR_DIAGNOSTICS
+    result = run(fmus["QuarterCarPlant"], experiment, controller=controller, csv_path=csv_path,
+                 keep_in_memory=False, controller_outputs=outputs)
+    metrics = dict(result.metrics)
+    metrics.update(controller=args.controller, road=road.name, delay=args.delay, step=args.step,
+                   stop_time=args.stop_time, speed=args.speed)
+    metrics_path = out / "metrics.json"
+    metrics_path.write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
+    print(f"{args.controller} on {road.name}, tau = {args.delay * 1e3:g} ms, h = {args.step:g} s: "
+          f"{result.message}")
+    print(f"  body displacement  rms {metrics['body_displacement_rms']:.4g} m, "
+          f"peak {metrics['body_displacement_peak']:.4g} m")
+    print(f"  body acceleration  rms {metrics['body_acceleration_rms']:.4g} m/s2, "
+          f"peak {metrics['body_acceleration_peak']:.4g} m/s2")
+    print(f"  ISO 2631 W_k rms   {metrics['body_acceleration_wk_rms']:.4g} m/s2, "
+          f"VDV {metrics['vdv']:.4g} m/s1.75")
+    print(f"  suspension stroke  peak {metrics['suspension_stroke_peak']:.4g} m; "
+          f"tire-load ratio peak {metrics['tire_load_ratio_peak']:.4g}")
+    print(f"  actuator force     rms {metrics['actuator_force_rms']:.4g} N, "
+          f"peak {metrics['actuator_force_peak']:.4g} N")
+    if result.diverged:
+        print(f"  DIVERGED at t = {result.diverged_time:.6g} s")
+    print(f"wrote {csv_path} and {metrics_path}")
+    if not result.success:
+        if result.message.startswith("interrupted"):
+            return EXIT_INTERRUPTED
+        print(f"error: {result.message}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK

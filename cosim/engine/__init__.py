@@ -1,0 +1,19 @@
+"""The engine of a run: the experiment, the co-simulation master and its stepping loop,
+the FMU instances it drives through fmpy, the input-delay buffer, the recorder and the
+result, the controllers by name, the plain-Python loop of the cores, and one run from
+named settings (:mod:`cosim.engine.point`).
+
+=================  ==================================================================
+module             what it holds
+=================  ==================================================================
+``experiment``     :class:`Experiment`, :class:`ControllerFMU`, :class:`ForceCommand`
+``master``         :func:`run`: one co-simulation, its coupling scheme
+``loop``           the stepping loop, a block of points at a time
+``fmu_instance``   one FMU instance through fmpy, raw FMI calls for the loop
+``delay``          the input-delay buffer between controller and plant
+``recorder``       rows in memory or streamed to CSV; ``results``: the result object
+``controllers``    the controllers by name (passive, ft, emod, ...)
+``plain_loop``     the same loop on the cores, without FMI (the reference)
+``point``          :class:`RunPoint`: one run from named settings
+=================  ==================================================================
+"""

@@ -1,0 +1,298 @@
+r"""Fixed-step co-simulation master: controller -> input-delay buffer -> plant.
+
+Coupling scheme (Jacobi, fixed step :math:`h`, :math:`t_k = t_0 + k h`)
+---------------------------------------------------------------------
+At every communication point :math:`t_k` the master
+
+1. reads the plant outputs :math:`y(t_k)` and the controller's force command
+   :math:`U(t_k)` (both the results of the previous step, or of the
+   initialisation for :math:`k = 0`);
+2. pushes :math:`U(t_k)` into the delay buffer and sets the plant's
+   ``actuator_force`` to :math:`U(t_k - \tau)`, its road inputs to the road
+   over :math:`[t_k, t_{k+1}]` (:mod:`cosim.roads`);
+3. sets the controller's sensor inputs to :math:`y(t_k)`;
+4. steps both FMUs from :math:`t_k` to :math:`t_{k+1}`.
+
+Effective loop delay
+--------------------
+The controller's output :math:`U` is the integral (23) of :math:`\dot U`, a
+state: it does not depend on the inputs set for the coming step (the model
+description declares no dependency). :math:`U(t_k)` is therefore available
+at :math:`t_k` without a further step, and the plant receives exactly
+:math:`U(t_k - \tau)`: the coupling adds no step of its own to the
+actuator path, and the effective input delay equals :math:`\tau`. What
+remains is what any sampled-data controller has: inputs are held over a step
+(zero-order hold), the controller sees :math:`y(t_k)` during
+:math:`[t_k, t_{k+1})`.
+
+A controller whose force output depends directly on its inputs would need
+its output read after its step, one step late; the master refuses such an
+FMU rather than silently adding a step (see :func:`check_no_feedthrough`).
+
+Recorded signals
+----------------
+Row :math:`k` of the result holds the plant outputs at :math:`t_k`, the road
+and forces applied over :math:`[t_k, t_{k+1})`, and the controller's
+diagnostic outputs of that step (read after it, recorded at its start). The
+last row, at the stop time, has the final plant outputs and command; the
+controller's step diagnostics there are NaN (no step follows).
+
+The loop itself, a block of points at a time, is :mod:`cosim.engine.loop`.
+
+Failures
+--------
+Discard, Error or Fatal from any FMU, an exception, a non-finite value or an
+interruption (Ctrl-C) stop the run; the samples computed so far are kept in
+the result, with ``success = False`` and a message naming the FMU, the time
+and the reason. A state beyond the divergence limit stops it with
+``diverged = True``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+
+from cosim.engine.delay import DelayBuffer
+from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
+from cosim.engine.fmu_instance import FMUInstance
+from cosim.engine.loop import BLOCK_ROWS, BlockLayout, Loop, LoopState
+from cosim.engine.recorder import Recorder
+from cosim.engine.results import SimulationResult
+from cosim.errors import ConfigurationError, FMUStepError
+from cosim.metrics import MetricsAccumulator
+
+__all__ = ["DELAYED_CONNECTION", "MASTER_UNITS", "ROAD_INPUTS", "SENSOR_CONNECTIONS",
+           "check_no_feedthrough", "run"]
+
+logger = logging.getLogger(__name__)
+
+#: Plant outputs the controller senses (Remark 2 of the paper: x1, x2 and dx2/dt).
+SENSOR_CONNECTIONS = (
+    ("plant.body_displacement", "controller.body_displacement"),
+    ("plant.body_velocity", "controller.body_velocity"),
+    ("plant.body_acceleration", "controller.body_acceleration"),
+)
+#: The delayed connection: controller command -> delay buffer -> plant.
+DELAYED_CONNECTION = ("controller.actuator_force", "plant.actuator_force")
+#: Plant inputs written from the road.
+ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
+
+#: Units of the master's own columns.
+MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
+                "actuator_force": "N"}
+
+
+def check_no_feedthrough(instance: FMUInstance, output: str) -> None:
+    """Refuse a controller whose force output depends on its inputs within a step."""
+    md = instance.model_description
+    for unknown in md.outputs:
+        if unknown.variable.name == output:
+            deps = unknown.dependencies
+            if deps is None or any(d.causality == "input" for d in deps):
+                raise ConfigurationError(
+                    f"The controller output {output!r} of {instance.path.name} declares a direct "
+                    f"dependency on its inputs (or no dependency list); the master requires a "
+                    f"force command without direct feedthrough so that the loop delay is exactly "
+                    f"the configured one.")
+            return
+    raise ConfigurationError(f"{instance.path.name} has no output {output!r}.")
+
+
+def _local(name: str) -> str:
+    return name.split(".", 1)[1]
+
+
+def run(plant_fmu: str | Path, experiment: Experiment, *,
+        controller: ControllerFMU | ForceCommand | None = None,
+        plant_parameters: dict | None = None, csv_path: str | Path | None = None,
+        keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
+        block_rows: int = BLOCK_ROWS) -> SimulationResult:
+    """Run one closed-loop (or open-loop) co-simulation.
+
+    Parameters
+    ----------
+    plant_fmu : path
+        The ``QuarterCarPlant`` FMU.
+    experiment : Experiment
+        Time grid, delay and road.
+    controller : ControllerFMU, ForceCommand or None
+        The controller FMU, an open-loop command, or None for passive (U = 0).
+    plant_parameters : dict
+        Parameter values of the plant FMU, by name.
+    csv_path : path, optional
+        Stream the result to this CSV file while running (chunk by chunk).
+    keep_in_memory : bool
+        Keep the signals in the returned result (False for long drives: the
+        result then holds the metrics only, and the CSV file the data).
+    controller_outputs : list of str, optional
+        Controller diagnostic outputs to record (default: all of them, the 64
+        ``W_hat[i]`` included; reading fewer makes each step cheaper).
+    block_rows : int
+        Communication points stepped per block (the result does not depend on it).
+
+    Returns
+    -------
+    SimulationResult
+        Never raises for a failure during the run: ``success`` and
+        ``message`` say what happened, the samples so far are kept (and
+        written). Configuration errors (bad settings, missing files or
+        variables) raise :class:`ConfigurationError` before anything runs.
+    """
+    n_steps = experiment.check()
+    controller = controller if controller is not None else ForceCommand.passive()
+    buffer = DelayBuffer(experiment.delay, experiment.step)
+    instances: list[FMUInstance] = []
+    try:
+        plant = FMUInstance(plant_fmu, "plant")
+        instances.append(plant)
+        ctrl = None
+        if isinstance(controller, ControllerFMU):
+            ctrl = FMUInstance(controller.path, "controller")
+            instances.append(ctrl)
+        wiring = _Wiring(plant, ctrl, controller_outputs)
+        loop = Loop(wiring.layout, experiment, n_steps, buffer, controller, ctrl is not None,
+                    block_rows)
+        return _run(wiring, loop, controller, plant_parameters or {}, csv_path, keep_in_memory)
+    finally:
+        for inst in reversed(instances):
+            inst.free()
+
+
+class _Wiring:
+    """The names the master connects, resolved on the FMUs, and the block layout."""
+
+    def __init__(self, plant: FMUInstance, ctrl: FMUInstance | None,
+                 controller_outputs: list[str] | None):
+        self.plant, self.ctrl = plant, ctrl
+        sensors = [_local(s) for s, _ in SENSOR_CONNECTIONS]
+        plant.value_references(sensors)  # a missing sensor output is refused here
+        # The sensed outputs first: the controller reads them as one run of columns.
+        self.plant_out_names = sensors + [n for n in plant.names_with("output")
+                                          if n not in sensors]
+        self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1])]
+        plant.value_references(self.plant_inputs)  # a missing variable is refused here
+        self.diag_names: list[str] = []
+        if ctrl is not None:
+            force_name = _local(DELAYED_CONNECTION[0])
+            check_no_feedthrough(ctrl, force_name)
+            available = [n for n in ctrl.names_with("output") if n != force_name]
+            if controller_outputs is None:
+                self.diag_names = available
+            else:
+                unknown = sorted(set(controller_outputs) - set(available))
+                if unknown:
+                    raise ConfigurationError(f"The controller has no diagnostic output(s) "
+                                             f"{unknown}; it has {', '.join(available)}.")
+                self.diag_names = [n for n in available if n in controller_outputs]
+            self.ctrl_outputs = [force_name, *self.diag_names]
+            self.ctrl_inputs = [_local(d) for _, d in SENSOR_CONNECTIONS]
+            ctrl.value_references(self.ctrl_outputs + self.ctrl_inputs)
+        self.columns = [*self.plant_out_names, *MASTER_UNITS, *self.diag_names]
+        self.units = {n: plant.variable(n).unit or "" for n in self.plant_out_names}
+        self.units.update(MASTER_UNITS)
+        if ctrl is not None:
+            self.units.update({n: ctrl.variable(n).unit or "" for n in self.diag_names})
+        self.layout = BlockLayout(n_plant=len(self.plant_out_names),
+                                  n_diagnostics=len(self.diag_names),
+                                  i_x1=self.plant_out_names.index("body_displacement"),
+                                  i_stroke=self.plant_out_names.index("suspension_stroke"))
+
+
+class _InterruptFlag:
+    """Turns Ctrl-C into a flag the loop checks between steps.
+
+    A KeyboardInterrupt raised by Python's default handler would surface inside
+    whatever Python code runs at that moment, usually an FMU's slave, which then
+    reports fmi2Fatal. With this handler the run stops between two steps instead.
+    Only the main thread can install it; elsewhere the default behaviour stays.
+    """
+
+    def __init__(self):
+        self.raised = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame):
+        self.raised = True
+
+    def restore(self):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+
+def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
+                z: np.ndarray, state: LoopState) -> None:
+    """Initialise both FMUs; the plant's outputs at t0 go into the block's first row."""
+    exp, plant, ctrl = loop.experiment, wiring.plant, wiring.ctrl
+    h, t0 = exp.step, exp.start_time
+    # The plant starts with the inputs of its first step, so its outputs at t0 are those
+    # the result's first row records.
+    v0 = (z[1] - z[0]) / h if loop.n_steps else 0.0
+    plant.initialize(t0, exp.stop_time, plant_parameters,
+                     inputs={"actuator_force": 0.0, "road_height": z[0], "road_velocity": v0})
+    state.plant = plant.real_port(wiring.plant_inputs, wiring.plant_out_names, h)
+    state.plant.check("getReal", state.plant.get_raw(
+        state.plant.component, state.plant.vr_out, state.plant.n_out,
+        ctypes.c_void_p(loop.block.ctypes.data + 8 * loop.layout.plant)), t0)
+    if ctrl is not None:
+        ctrl.initialize(t0, exp.stop_time, controller.parameters)
+        state.ctrl = ctrl.real_port(wiring.ctrl_inputs, wiring.ctrl_outputs, h)
+        state.command = state.ctrl.get(t0)[0]
+
+
+def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_path,
+         keep_in_memory: bool) -> SimulationResult:
+    """Initialise, step the blocks, keep every row; the result whatever stopped the run."""
+    exp, lay, rows, n_steps = loop.experiment, loop.layout, loop.rows, loop.n_steps
+    metrics = MetricsAccumulator(wiring.columns, exp.step)
+    recorder = Recorder(wiring.columns, csv_path=csv_path, keep_in_memory=keep_in_memory,
+                        accumulators=[metrics])
+    status = dict(success=True, message="completed", diverged=False, diverged_time=None)
+    state = LoopState(exp.start_time)
+    interrupt = _InterruptFlag()
+    try:
+        z = loop.road(0, rows)
+        _initialise(wiring, loop, controller, plant_parameters, z, state)
+        for k0 in range(0, n_steps + 1, rows):
+            k1 = min(k0 + rows, n_steps + 1)
+            if k0:
+                loop.block[0, lay.plant:lay.road] = loop.block[rows, lay.plant:lay.road]
+                z = loop.road(k0, k1)
+            loop.prepare(k0, k1, z, state)
+            done = loop.step_block(k0, k1 - k0, state, interrupt)
+            loop.hand_on(recorder, state, status, wiring.plant_out_names)
+            if done or state.stop is not None:
+                break
+    except FMUStepError as exc:
+        message = f"FMU {exc.instance!r} failed at t = {state.t:.6g} s: {exc.reason}"
+        status.update(success=False, message=message)
+        logger.error("%s", message)
+    except KeyboardInterrupt:
+        status.update(success=False, message=f"interrupted at t = {state.t:.6g} s")
+        logger.warning("run interrupted at t = %.6g s", state.t)
+    finally:
+        interrupt.restore()
+        try:  # the rows of the block so far, whatever stopped the loop
+            loop.hand_on(recorder, state, status, wiring.plant_out_names)
+        finally:
+            recorder.close()
+    if keep_in_memory:
+        time, signals = recorder.arrays()
+    else:
+        time, signals = np.empty(0), {name: np.empty(0) for name in wiring.columns}
+    result = SimulationResult(time=time, signals=signals,
+                              units={n: wiring.units.get(n, "") for n in wiring.columns},
+                              **status)
+    result.metrics = metrics.result(**status)
+    result.metadata.update(step=exp.step, delay=exp.delay, road=exp.road.name,
+                           rows=recorder.rows_written,
+                           controller=getattr(controller, "name", "fmu"))
+    return result

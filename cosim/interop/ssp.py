@@ -1,0 +1,320 @@
+r"""The closed loop as an SSP 1.0 system: ``cosim export-ssp``.
+
+The archive (``.ssp``, a zip) holds ``SystemStructure.ssd`` and, under
+``resources/``, four FMUs built from source:
+
+=============  ======================  ============================================
+component      FMU                     role
+=============  ======================  ============================================
+``road``       ``RoadPlayer.fmu``      z_r(t_k) and the slope over the coming step
+``controller`` ``SuspensionController`` the adaptive controller, U(t_k)
+``delay``      ``InputDelay.fmu``      the actuator delay tau, compensated for the
+                                       step its own boundary costs (delay tau - h)
+``plant``      ``QuarterCarPlant.fmu`` the quarter car
+=============  ======================  ============================================
+
+and the connections of the project's master (:mod:`cosim.engine.master`): the road
+into the plant, the sensors x1, x2, dx2/dt into the controller, and the force
+command through the delay into the plant. Every parameter of every FMU is
+written into one inline parameter set per component, named
+:data:`PARAMETER_SET`; the ``DefaultExperiment`` carries start and stop time and
+an Open Simulation Platform annotation with the fixed step.
+
+Why a Jacobi SSP master reproduces the project's master
+--------------------------------------------------------
+At every communication point a Jacobi master hands each FMU the outputs the
+others produced at the same point, then steps them all. The controller's
+U(t_k) and the plant's y(t_k) are states (no direct feedthrough), the road
+player outputs z_r(t_k) and the slope over [t_k, t_k+1] at t_k, and the delay
+FMU outputs U(t_k - tau) at t_k because it delays its samples by tau - h (its
+output at t_k can only use inputs up to t_k-1). Every input is therefore the
+value the project's master sets, and the loop delay is still tau.
+
+The prefixes ``ssd:``, ``ssc:``, ``ssv:`` are the ones Ecos and libcosim
+expect literally (they do not resolve XML namespaces).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+from fmpy import read_model_description
+
+from cosim.build.fmus import build_fmu
+from cosim.build.model_description import UNIT_BASE_EXPONENTS
+from cosim.errors import ConfigurationError
+from cosim.roads import BumpRoad, FlatRoad
+from fmu_road.road_profile import ROADS
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+#: Name of the parameter set of every component (Ecos applies a set only when named at init).
+PARAMETER_SET = "experiment"
+#: Name of the SSD's system.
+SYSTEM_NAME = "ActiveSuspensionLoop"
+#: File name of the road table inside the RoadPlayer FMU's resources (sampled roads).
+ROAD_TABLE = "road_table.csv"
+
+#: Component name -> model identifier.
+COMPONENTS = {"road": "RoadPlayer", "controller": "SuspensionController", "delay": "InputDelay",
+              "plant": "QuarterCarPlant"}
+
+#: (start component, start connector, end component, end connector).
+CONNECTIONS = (
+    ("road", "road_height", "plant", "road_height"),
+    ("road", "road_velocity", "plant", "road_velocity"),
+    ("controller", "actuator_force", "delay", "u"),
+    ("delay", "u_delayed", "plant", "actuator_force"),
+    ("plant", "body_displacement", "controller", "body_displacement"),
+    ("plant", "body_velocity", "controller", "body_velocity"),
+    ("plant", "body_acceleration", "controller", "body_acceleration"),
+)
+#: Outputs exposed as connectors besides the connected ones (so importers record them).
+EXTRA_OUTPUTS = {"plant": ("wheel_displacement", "wheel_velocity", "suspension_stroke",
+                           "tire_force", "tire_load_ratio")}
+
+
+def _register_namespaces() -> None:
+    for prefix, uri in NS.items():
+        ET.register_namespace(prefix, uri)
+
+
+def _q(prefix: str, tag: str) -> str:
+    return f"{{{NS[prefix]}}}{tag}"
+
+
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+@dataclass
+class LoopSpec:
+    """What the SSP describes: the experiment and the parameters of the components.
+
+    ``road_parameters`` are those of the RoadPlayer (``road``, ``amplitude`` ...);
+    ``road_table`` is the ``(times, heights)`` of a sampled road, bundled into the
+    RoadPlayer FMU when given.
+    """
+
+    start_time: float
+    stop_time: float
+    step: float
+    delay: float
+    road_parameters: dict
+    controller_parameters: dict = field(default_factory=dict)
+    plant_parameters: dict = field(default_factory=dict)
+    road_table: tuple | None = None
+    name: str = SYSTEM_NAME
+
+
+def loop_spec(experiment, controller_parameters: dict | None = None,
+              plant_parameters: dict | None = None) -> LoopSpec:
+    """The :class:`LoopSpec` of a :class:`cosim.engine.experiment.Experiment`.
+
+    The bump and the flat road become RoadPlayer parameters; any other road is
+    sampled at the communication points :math:`t_0 + k h`, :math:`k = 0 \\dots n + 1`,
+    into a table, so that the player returns exactly the master's samples.
+    The controller's ``tau_nominal`` defaults to the experiment's delay, as in
+    :func:`cosim.engine.controllers.make_controller`.
+    """
+    n = experiment.check()
+    road = experiment.road
+    h, t0 = experiment.step, experiment.start_time
+    table = None
+    if isinstance(road, BumpRoad):
+        road_parameters = {"road": ROADS.index("bump"), "amplitude": float(road.amplitude),
+                           "length": float(road.length), "speed": float(road.speed)}
+    elif isinstance(road, FlatRoad):
+        road_parameters = {"road": ROADS.index("flat")}
+    else:
+        times = t0 + np.arange(n + 2) * h
+        table = (times, np.asarray(road.height(times), float))
+        road_parameters = {"road": ROADS.index("table")}  # table: the default ROAD_TABLE
+    road_parameters["step_size"] = float(h)
+    controller = {"tau_nominal": float(experiment.delay), **(controller_parameters or {})}
+    return LoopSpec(start_time=t0, stop_time=experiment.stop_time, step=h,
+                    delay=experiment.delay, road_parameters=road_parameters,
+                    controller_parameters=controller,
+                    plant_parameters=dict(plant_parameters or {}), road_table=table)
+
+
+def _component_parameters(spec: LoopSpec) -> dict[str, dict]:
+    return {"road": spec.road_parameters, "controller": spec.controller_parameters,
+            "delay": {"delay": float(spec.delay), "coupling_steps": 1},
+            "plant": spec.plant_parameters}
+
+
+def _parameter_values(md, overrides: dict) -> list[tuple[str, str, object, str | None]]:
+    """(name, type, value, unit) of every parameter: the start value, or the override."""
+    variables = {v.name: v for v in md.modelVariables}
+    unknown = sorted(set(overrides) - {n for n, v in variables.items()
+                                       if v.causality == "parameter"})
+    if unknown:
+        raise ConfigurationError(f"{md.modelName} has no parameter(s) {', '.join(unknown)}.")
+    out = []
+    for v in md.modelVariables:
+        if v.causality != "parameter":
+            continue
+        value = overrides.get(v.name, v.start)
+        if v.type == "Real":
+            value = float(value)
+        elif v.type == "Integer":
+            value = int(value)
+        elif v.type == "Boolean":
+            value = value if isinstance(value, bool) else str(value).lower() in ("true", "1")
+        else:
+            value = "" if value is None else str(value)
+        out.append((v.name, v.type, value, v.unit if v.type == "Real" else None))
+    return out
+
+
+def _connectors(md, names_by_kind: dict[str, list[str]]):
+    variables = {v.name: v for v in md.modelVariables}
+    for kind, names in names_by_kind.items():
+        for name in names:
+            v = variables[name]
+            yield name, kind, v.type, v.unit
+
+
+def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str]) -> bytes:
+    """The ``SystemStructure.ssd`` of the loop (``model_descriptions`` by component)."""
+    _register_namespaces()
+    root = ET.Element(_q("ssd", "SystemStructureDescription"),
+                      {"name": spec.name, "version": "1.0",
+                       "generationTool": "ft-suspension-cosim (cosim export-ssp)"})
+    system = ET.SubElement(root, _q("ssd", "System"), {
+        "name": spec.name,
+        "description": "Adaptive active suspension, closed loop: road -> plant, plant sensors "
+                       "-> controller, controller -> input delay -> plant"})
+    elements = ET.SubElement(system, _q("ssd", "Elements"))
+    used: dict[str, dict[str, list[str]]] = {c: {"input": [], "output": []} for c in COMPONENTS}
+    for a, ca, b, cb in CONNECTIONS:
+        used[a]["output"].append(ca)
+        used[b]["input"].append(cb)
+    for comp, extra in EXTRA_OUTPUTS.items():
+        used[comp]["output"].extend(extra)
+    units: dict[str, dict] = {}
+    params = _component_parameters(spec)
+    for comp in COMPONENTS:
+        md = model_descriptions[comp]
+        el = ET.SubElement(elements, _q("ssd", "Component"), {
+            "name": comp, "type": "application/x-fmu-sharedlibrary", "source": sources[comp]})
+        conns = ET.SubElement(el, _q("ssd", "Connectors"))
+        for name, kind, type_, unit in _connectors(md, used[comp]):
+            c = ET.SubElement(conns, _q("ssd", "Connector"), {"name": name, "kind": kind})
+            attrs = {"unit": unit} if unit else {}
+            ET.SubElement(c, _q("ssc", type_), attrs)
+            if unit:
+                units[unit] = md
+        bindings = ET.SubElement(el, _q("ssd", "ParameterBindings"))
+        binding = ET.SubElement(bindings, _q("ssd", "ParameterBinding"))
+        values = ET.SubElement(binding, _q("ssd", "ParameterValues"))
+        pset = ET.SubElement(values, _q("ssv", "ParameterSet"),
+                             {"version": "1.0", "name": PARAMETER_SET})
+        plist = ET.SubElement(pset, _q("ssv", "Parameters"))
+        for name, type_, value, _unit in _parameter_values(md, params[comp]):
+            p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": name})
+            ET.SubElement(p, _q("ssv", type_), {"value": _fmt(value)})
+    conns = ET.SubElement(system, _q("ssd", "Connections"))
+    for a, ca, b, cb in CONNECTIONS:
+        ET.SubElement(conns, _q("ssd", "Connection"), {
+            "startElement": a, "startConnector": ca, "endElement": b, "endConnector": cb})
+    if units:
+        unit_node = ET.SubElement(root, _q("ssd", "Units"))
+        for unit in sorted(units):
+            u = ET.SubElement(unit_node, _q("ssc", "Unit"), {"name": unit})
+            ET.SubElement(u, _q("ssc", "BaseUnit"),
+                          {k: str(e) for k, e in UNIT_BASE_EXPONENTS.get(unit, {}).items()})
+    experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {
+        "startTime": _fmt(float(spec.start_time)), "stopTime": _fmt(float(spec.stop_time))})
+    annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
+    annotation = ET.SubElement(annotations, _q("ssc", "Annotation"),
+                               {"type": "com.opensimulationplatform"})
+    algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
+    ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"),
+                  {"baseStepSize": _fmt(float(spec.step))})
+    ET.indent(root)
+    return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
+
+
+def _add_to_fmu(fmu: Path, member: str, data: bytes) -> None:
+    with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(member, data)
+
+
+def road_table_csv(times, heights) -> bytes:
+    """The table in the format :func:`fmu_road.road_profile.read_time_table` reads."""
+    lines = ["time [s],height [m]"]
+    lines += [f"{t!r},{z!r}" for t, z in zip(map(float, times), map(float, heights))]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def export_ssp(path: str | Path, spec: LoopSpec, fmus: dict[str, Path] | None = None) -> Path:
+    """Write the SSP archive of ``spec`` to ``path`` and return it.
+
+    ``fmus`` maps model identifiers to built FMUs; missing ones are built from
+    source into a temporary folder.
+    """
+
+    path = Path(path)
+    if path.suffix != ".ssp":
+        raise ConfigurationError(f"The SSP file name must end in .ssp, got {str(path)!r}.")
+    fmus = dict(fmus or {})
+    with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
+        tmp = Path(tmp)
+        staged: dict[str, Path] = {}
+        for comp, model in COMPONENTS.items():
+            src = fmus.get(model) or build_fmu(model, tmp / "build")
+            dst = tmp / "resources" / f"{model}.fmu"
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dst)
+            staged[comp] = dst
+        if spec.road_table is not None:
+            _add_to_fmu(staged["road"], f"resources/{ROAD_TABLE}", road_table_csv(*spec.road_table))
+        mds = {comp: read_model_description(str(p)) for comp, p in staged.items()}
+        sources = {comp: f"resources/{p.name}" for comp, p in staged.items()}
+        ssd = write_ssd(spec, mds, sources)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_suffix(".ssp.part")
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", ssd)
+            for comp, p in staged.items():
+                zf.write(p, sources[comp])
+        part.replace(path)
+    return path
+
+
+# -- reading an exported SSP back (for importers that ignore the SSD's bindings) ------------
+def read_parameter_sets(ssp_path: str | Path, name: str = PARAMETER_SET) -> dict[str, dict]:
+    """``{component: {parameter: typed value}}`` of the named inline parameter sets."""
+    with zipfile.ZipFile(ssp_path) as zf:
+        root = ET.fromstring(zf.read("SystemStructure.ssd"))
+    out: dict[str, dict] = {}
+    for comp in root.iter(_q("ssd", "Component")):
+        values = out.setdefault(comp.get("name"), {})
+        for pset in comp.iter(_q("ssv", "ParameterSet")):
+            if pset.get("name") != name:
+                continue
+            for p in pset.iter(_q("ssv", "Parameter")):
+                (typed,) = list(p)
+                type_ = typed.tag.split("}", 1)[1]
+                text = typed.get("value")
+                values[p.get("name")] = (float(text) if type_ == "Real" else
+                                         int(text) if type_ == "Integer" else
+                                         text == "true" if type_ == "Boolean" else text)
+    return out

@@ -1,0 +1,13 @@
+"""Metrics of a run: the paper's performance requirements PR1-PR3 and the ISO 2631-1
+comfort measures, computed while the run streams (``accumulator``), with the ISO 2631-1
+W_k weighting filter (``iso2631``)."""
+
+from cosim.metrics.accumulator import (
+                                       METRIC_NAMES,
+                                       Z_MAX,
+                                       MetricsAccumulator,
+                                       compute_metrics,
+                                       settling_time,
+)
+
+__all__ = ["METRIC_NAMES", "MetricsAccumulator", "Z_MAX", "compute_metrics", "settling_time"]

@@ -1,0 +1,202 @@
+"""Figures of the reproduction (the paper's Figs 4-10 and the added studies).
+
+Every function takes run outcomes (:class:`cosim.study.runner.RunOutcome`) and writes
+one PNG; axes carry units, limits are drawn where the paper draws them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from cosim.study.keys import run_key
+
+#: Line style per controller, the same in every figure.
+STYLE = {
+    "passive": dict(color="0.55", lw=1.2, label="passive"),
+    "emod": dict(color="tab:orange", lw=1.2, ls="--", label="e-modification"),
+    "ft": dict(color="tab:blue", lw=1.2, label="finite-time (proposed)"),
+    "sigma": dict(color="tab:green", lw=1.0, label="sigma-modification"),
+    "gradient": dict(color="tab:purple", lw=1.0, label="gradient"),
+    "nocomp": dict(color="tab:red", lw=1.2, label="finite-time, no compensation"),
+}
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    _plt().close(fig)
+    return path
+
+
+def _finite_ylim(ax, series, margin=0.1):
+    values = np.concatenate([s[np.isfinite(s)] for s in series if np.any(np.isfinite(s))])
+    if values.size:
+        lo, hi = float(values.min()), float(values.max())
+        pad = margin * max(hi - lo, 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def roads(outcomes: dict, road_labels: dict[str, str], path: Path) -> Path:
+    """Fig. 4: the road profiles."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(road_labels), 1, figsize=(8, 2.6 * len(road_labels)),
+                             squeeze=False)
+    for ax, (road, label) in zip(axes[:, 0], road_labels.items()):
+        o = outcomes[run_key(road, "passive")]
+        ax.plot(o.time, o.signals["road_height"] * 100, color="k", lw=0.9)
+        ax.set_title(label)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("road height z_r (cm)")
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def compare(outcomes: dict, road_labels: dict[str, str], controllers, signal: str, ylabel: str,
+            path: Path, scale: float = 1.0, title: str = "") -> Path:
+    """Figs 5 and 6: one signal of several controllers, one panel per road."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(road_labels), 1, figsize=(8, 2.8 * len(road_labels)),
+                             squeeze=False)
+    for ax, (road, label) in zip(axes[:, 0], road_labels.items()):
+        series = []
+        for c in controllers:
+            o = outcomes[run_key(road, c)]
+            y = o.signals[signal] * scale
+            series.append(y)
+            ax.plot(o.time, y, **STYLE[c])
+        _finite_ylim(ax, series)
+        ax.set_title(f"{title}{label}")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, path)
+
+
+def requirements(outcomes: dict, road: str, label: str, controllers, z_max: float,
+                 path: Path) -> Path:
+    """Fig. 7: tire-load ratio against 1 (PR2) and suspension stroke against z_max (PR3)."""
+    plt = _plt()
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5.6))
+    for c in controllers:
+        o = outcomes[run_key(road, c)]
+        a.plot(o.time, o.signals["tire_load_ratio"], **STYLE[c])
+        b.plot(o.time, o.signals["suspension_stroke"] * 100, **STYLE[c])
+    a.axhline(1.0, color="k", ls="--", lw=1, label="limit (5): ratio = 1")
+    b.axhline(z_max * 100, color="k", ls="--", lw=1, label=f"limit (6): ±z_max = ±{z_max:g} m")
+    b.axhline(-z_max * 100, color="k", ls="--", lw=1)
+    a.set_ylabel("|F_t + F_b| / ((m_s + m_u) g) (–)")
+    b.set_ylabel("suspension stroke z_s − z_u (cm)")
+    a.set_title(f"PR2 and PR3, {label}")
+    for ax in (a, b):
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, path)
+
+
+def weights(outcomes: dict, road: str, label: str, laws, path: Path) -> Path:
+    """Fig. 8: the 64 FLS weights under each law."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(laws), 1, figsize=(8, 2.8 * len(laws)), squeeze=False)
+    for ax, law in zip(axes[:, 0], laws):
+        o = outcomes[run_key(road, law)]
+        if o.weights is not None:
+            ax.plot(o.time[:-1], o.weights[:-1], lw=0.6)
+        ax.set_title(f"FLS weights Ŵ, {STYLE[law]['label']}, {label}")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("Ŵ_i (m/s³)")
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def delays(outcomes: dict, keys: list[tuple[str, str]], path: Path, title: str) -> Path:
+    """Fig. 9: body displacement of several runs (label, key)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.4))
+    cmap = plt.get_cmap("viridis")
+    for i, (label, key) in enumerate(keys):
+        o = outcomes[key]
+        end = " (diverged)" if o.metrics["diverged"] else ""
+        ax.plot(o.time, o.signals["body_displacement"] * 100, lw=1.0,
+                color=cmap(i / max(1, len(keys) - 1)), label=label + end)
+    ax.set_ylim(-15, 15)
+    ax.set_title(title)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("body displacement x1 (cm)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, path)
+
+
+def compensation(outcomes: dict, road: str, label: str, path: Path) -> Path:
+    """Fig. 10: displacement and control force with and without compensation."""
+    plt = _plt()
+    fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5.6))
+    for c in ("ft", "nocomp"):
+        o = outcomes[run_key(road, c)]
+        a.plot(o.time, o.signals["body_displacement"] * 100, **STYLE[c])
+        b.plot(o.time, o.signals["actuator_force"] / 1e3, **STYLE[c])
+    a.set_ylim(-15, 15)
+    a.set_ylabel("body displacement x1 (cm)")
+    b.set_ylabel("control force U (kN)")
+    a.set_title(f"With and without delay compensation, τ = 40 ms, {label}")
+    for ax in (a, b):
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, path)
+
+
+def robustness(table: dict[str, list[tuple[float, float, bool]]], limits: dict[str, float],
+               path: Path) -> Path:
+    """Delay robustness: x1 RMS against tau, diverged runs marked."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for c, rows in table.items():
+        rows = sorted(rows)
+        tau = np.array([r[0] for r in rows]) * 1e3
+        rms = np.array([r[1] for r in rows]) * 100
+        bad = np.array([r[2] for r in rows])
+        style = STYLE[c]
+        ax.semilogy(tau[~bad], rms[~bad], "o-", color=style["color"], label=style["label"])
+        if bad.any():
+            ax.semilogy(tau[bad], rms[bad], "x", color=style["color"], ms=9,
+                        label=f"{style['label']}: diverged")
+        if np.isfinite(limits.get(c, np.nan)):
+            ax.axvline(limits[c] * 1e3, color=style["color"], ls=":", lw=1)
+    ax.set_xlabel("input delay τ (ms)")
+    ax.set_ylabel("body displacement RMS (cm)")
+    ax.set_title("Delay robustness (dotted: largest stable delay)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def excitation(outcomes: dict, keys: list[tuple[str, str]], path: Path) -> Path:
+    """PE monitor: lambda_min(H) over time (Remark 5)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 3.4))
+    for label, key in keys:
+        o = outcomes[key]
+        lam = o.signals["lambda_min_H"][:-1]
+        ax.plot(o.time[:-1], lam, lw=1.0, label=label)
+    ax.set_yscale("symlog", linthresh=1e-12)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("λ_min(H) (s)")
+    ax.set_title("Persistent-excitation monitor (Remark 5): λ_min(H) > 0 means PE")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)

@@ -1,0 +1,89 @@
+"""The runs of a study, each a :class:`~cosim.engine.point.RunPoint` under a key, executed
+in parallel processes; what every run keeps for the figures and tables.
+
+Each worker process loads the FMUs from their files (pythonfmu FMUs share one
+interpreter per process, so separate processes keep runs independent).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from cosim.engine.controllers import SCALAR_DIAGNOSTICS
+from cosim.engine.point import RunPoint, run_point
+
+#: Signals kept from every run for figures and tables.
+KEPT_SIGNALS = ("body_displacement", "body_acceleration", "suspension_stroke", "tire_load_ratio",
+                "actuator_force", "road_height", "W_norm", "lambda_min_H", "O_norm")
+
+
+@dataclass(frozen=True)
+class StudyRun:
+    """One run of a study: its key (how the tables and figures find it) and its point."""
+
+    key: str
+    point: RunPoint
+    record_weights: bool = False
+
+
+@dataclass
+class RunOutcome:
+    run: StudyRun
+    metrics: dict
+    time: np.ndarray
+    signals: dict[str, np.ndarray] = field(default_factory=dict)
+    weights: np.ndarray | None = None
+    """(n_samples, n_weights) FLS weights when recorded."""
+
+    @property
+    def point(self) -> RunPoint:
+        return self.run.point
+
+
+def execute(study_run: StudyRun, fmus: dict[str, str]) -> RunOutcome:
+    """Run one study run in this process (used by the workers and for serial runs)."""
+    outputs = None if study_run.record_weights else SCALAR_DIAGNOSTICS
+    result = run_point(study_run.point, fmus, controller_outputs=outputs)
+    signals = {name: result.signals[name] for name in KEPT_SIGNALS if name in result.signals}
+    weights = None
+    if study_run.record_weights:
+        names = [n for n in result.signals if n.startswith("W_hat[")]
+        weights = np.column_stack([result.signals[n] for n in names]) if names else None
+    return RunOutcome(study_run, result.metrics, result.time, signals, weights)
+
+
+def _worker(args):
+    study_run, fmus = args
+    return execute(study_run, fmus)
+
+
+def execute_all(runs: list[StudyRun], fmus: dict[str, Path], workers: int | None = None,
+                progress: bool = True, description: str = "runs") -> dict[str, RunOutcome]:
+    """Run every study run, ``workers`` at a time (default: the machine's cores)."""
+    fmus = {k: str(v) for k, v in fmus.items()}
+    workers = workers or os.cpu_count() or 1
+    outcomes: dict[str, RunOutcome] = {}
+    bar = tqdm(total=len(runs), desc=description, disable=not progress, unit="run")
+    try:
+        if workers == 1:
+            for study_run in runs:
+                outcomes[study_run.key] = execute(study_run, fmus)
+                bar.update()
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+                futures = [pool.submit(_worker, (study_run, fmus)) for study_run in runs]
+                for future in concurrent.futures.as_completed(futures):
+                    outcome = future.result()
+                    outcomes[outcome.run.key] = outcome
+                    bar.update()
+    finally:
+        bar.close()
+    return outcomes

@@ -1,0 +1,152 @@
+"""Checks of a sweep specification before any run starts (see :mod:`cosim.sweep`):
+every problem is collected and reported at once in a :class:`SweepSpecError`.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from fmpy import read_model_description
+
+from cosim.defaults import RUN_DEFAULTS
+from cosim.engine.controllers import CONTROLLER_PRESETS
+from cosim.engine.point import PLANT_PREFIX
+from cosim.errors import ConfigurationError
+from cosim.metrics import METRIC_NAMES
+from cosim.roads import NAMED_ROADS, make_road
+from cosim.sweep.spec import RANGE_RTOL, SweepSpec, SweepSpecError, is_number
+
+
+def metric_names() -> list[str]:
+    """Names of the per-run metrics of :mod:`cosim.metrics`, in their order."""
+    return [n for n in METRIC_NAMES if n != "message"]
+
+
+def _check_setting(key: str, value, problems: list[str]) -> None:
+    """Problems with one value of a run setting."""
+    if key == "road":
+        if not isinstance(value, str):
+            problems.append(f"The road must be a name or a file path, got {value!r}.")
+        elif value not in NAMED_ROADS and not Path(value).is_file():
+            problems.append(f"Unknown road {value!r}: use one of {', '.join(NAMED_ROADS)}, or "
+                            f"the path of an existing .csv or .crg file.")
+    elif key == "controller":
+        if value not in CONTROLLER_PRESETS:
+            problems.append(f"Unknown controller {value!r}; use one of "
+                            f"{', '.join(CONTROLLER_PRESETS)}.")
+    elif key == "seed":
+        if not (isinstance(value, int) and not isinstance(value, bool) and value >= 0):
+            problems.append(f"The road seed must be an integer >= 0, got {value!r}.")
+    else:
+        lower, strict, what = {"delay": (0.0, False, "input delay [s]"),
+                               "speed": (0.0, True, "vehicle speed [m/s]"),
+                               "stop_time": (0.0, True, "stop time [s]"),
+                               "step": (0.0, True, "step [s]")}[key]
+        ok = is_number(value) and math.isfinite(value) and (
+            value > lower if strict else value >= lower)
+        if not ok:
+            problems.append(f"The {what} must be a finite number {'>' if strict else '>='} "
+                            f"{lower:g}, got {value!r}.")
+
+
+def _distinct(spec: SweepSpec, key: str) -> list:
+    values = ([spec.fixed[key]] if key in spec.fixed else
+              list(spec.grid.get(key, spec.zipped.get(key, ()))))
+    out = []
+    for v in values:
+        if not any(v == o and type(v) is type(o) for o in out):
+            out.append(v)
+    return out
+
+
+def validate(spec: SweepSpec) -> None:
+    """Check every value of the run settings, the plot and the summary; raise if any is bad.
+
+    FMU parameter names and types are checked by :func:`check_fmu_parameters`.
+    """
+    problems: list[str] = []
+    bad_keys = set()
+    for key in RUN_DEFAULTS:
+        before = len(problems)
+        for value in _distinct(spec, key):
+            _check_setting(key, value, problems)
+        if len(problems) > before:
+            bad_keys.add(key)
+    if not bad_keys & {"stop_time", "step"}:
+        pairs = {(r["stop_time"], r["step"]) for r in _settings_of_runs(spec)}
+        for stop_time, step in sorted(pairs):
+            n = round(stop_time / step)
+            if not math.isclose(n * step, stop_time, rel_tol=RANGE_RTOL, abs_tol=1e-12):
+                problems.append(f"The stop time {stop_time!r} s is not a whole number of steps "
+                                f"of {step!r} s.")
+    if not bad_keys & {"road", "speed", "stop_time"}:
+        problems.extend(_road_coverage_problems(spec))
+    names = metric_names()
+    for metric in {spec.plot.metric, *spec.summary.metrics}:
+        if metric not in names:
+            problems.append(f"Unknown metric {metric!r}; use one of {', '.join(names)}.")
+    keys = spec.keys
+    for axis in ("x", "y"):
+        value = getattr(spec.plot, axis)
+        if value is not None and value not in keys:
+            problems.append(f"plot.{axis} = {value!r} is not a key of the sweep "
+                            f"({', '.join(keys) or 'none'}).")
+    if spec.plot.y is not None and spec.plot.x is None:
+        problems.append("plot.y needs plot.x as well.")
+    for key in spec.summary.over:
+        if key not in spec.grid and key not in spec.zipped:
+            problems.append(f"summary.over names {key!r}, which is not a [grid] or [zip] key.")
+    if spec.n_runs == 0:
+        problems.append("The sweep has no runs.")
+    if problems:
+        raise SweepSpecError(problems, spec.source)
+
+
+def _settings_of_runs(spec: SweepSpec):
+    for point in spec.points():
+        yield {**RUN_DEFAULTS, **point}
+
+
+def _road_coverage_problems(spec: SweepSpec) -> list[str]:
+    """A file road shorter than a run fails every run: report it before running."""
+    problems = []
+    combos = {(r["road"], r["speed"], r["stop_time"]) for r in _settings_of_runs(spec)
+              if r["road"] not in NAMED_ROADS}
+    for road, speed, stop_time in sorted(combos):
+        try:
+            make_road(road, speed=speed, duration=stop_time).check_covers(0.0, stop_time)
+        except ConfigurationError as exc:
+            problems.append(str(exc))
+    return problems
+
+
+def check_fmu_parameters(spec: SweepSpec, fmus: dict[str, str | Path]) -> None:
+    """Check FMU parameter names and value types against the FMUs' model descriptions."""
+    problems: list[str] = []
+    descriptions = {}
+    for key in spec.keys:
+        if key in RUN_DEFAULTS:
+            continue
+        fmu, name = (("QuarterCarPlant", key[len(PLANT_PREFIX):]) if key.startswith(PLANT_PREFIX)
+                     else ("SuspensionController", key))
+        if fmu not in descriptions:
+            md = read_model_description(str(fmus[fmu]))
+            descriptions[fmu] = {v.name: v for v in md.modelVariables}
+        variable = descriptions[fmu].get(name)
+        if variable is None or variable.causality != "parameter":
+            known = sorted(n for n, v in descriptions[fmu].items() if v.causality == "parameter")
+            prefix = PLANT_PREFIX if fmu == "QuarterCarPlant" else ""
+            problems.append(f"{key!r} is neither a run setting ({', '.join(RUN_DEFAULTS)}) nor a "
+                            f"parameter of the {fmu} FMU ({', '.join(prefix + n for n in known)}).")
+            continue
+        for value in _distinct(spec, key):
+            ok = {"Real": is_number(value),
+                  "Integer": isinstance(value, int) and not isinstance(value, bool),
+                  "Boolean": isinstance(value, bool),
+                  "String": isinstance(value, str)}.get(variable.type, True)
+            if not ok:
+                problems.append(f"The {fmu} parameter {name} is of type {variable.type}; the value "
+                                f"{value!r} is not.")
+    if problems:
+        raise SweepSpecError(problems, spec.source)

@@ -1,0 +1,217 @@
+"""Running the points of a sweep on Dask (``dask.distributed``).
+
+Cluster
+-------
+By default a local cluster is started on this machine: one worker *process*
+per core, one thread each, listening on the loopback interface only. With a
+scheduler address the runs go to that existing cluster instead. pythonfmu
+FMUs share one interpreter per process, so two runs must never overlap in one
+process: every run holds a process-wide lock, which makes a worker started
+with several threads safe too (it then runs one FMU run at a time; start
+remote workers with ``--nthreads 1`` and as many processes as cores).
+
+FMUs on the workers
+-------------------
+The FMU files are sent once per worker, not per run: a worker plugin carries
+their bytes and, when a worker joins, writes them into the worker's own
+scratch folder under a name keyed by the SHA-256 of their content. Each run
+then loads them from there. Workers of a remote cluster need the project
+installed (``pip install .``) in the same version, as for any Dask task.
+
+Failures
+--------
+The task a worker runs (:func:`cosim.sweep.execute.execute_run`) records a run that
+fails inside it; a run whose worker died (or any other task error) is recorded with
+that error. Either way the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+from distributed import Client, LocalCluster, as_completed, get_worker
+from distributed.diagnostics.plugin import WorkerPlugin
+from tqdm import tqdm
+
+from cosim.errors import ConfigurationError, CosimError
+
+logger = logging.getLogger(__name__)
+
+#: Seconds to wait for a remote scheduler to answer, and for a worker to be there.
+CONNECT_TIMEOUT = 30.0
+WORKER_WAIT_TIMEOUT = 60.0
+#: Loopback address the local cluster listens on.
+LOCAL_HOST = "127.0.0.1"
+
+#: On a worker: content key -> {model identifier: path of the cached FMU}.
+_WORKER_FMUS: dict[str, dict[str, str]] = {}
+#: One FMU run at a time per process (pythonfmu FMUs share the interpreter).
+_RUN_LOCK = threading.Lock()
+
+
+def content_key(blobs: dict[str, bytes]) -> str:
+    """SHA-256 over the FMUs' names and bytes."""
+    digest = hashlib.sha256()
+    for name in sorted(blobs):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(blobs[name]).digest())
+    return digest.hexdigest()
+
+
+def cache_fmus(blobs: dict[str, bytes], folder: str | Path) -> dict[str, str]:
+    """Write the FMUs into ``folder`` (unless already there); return their paths."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for name, data in blobs.items():
+        path = folder / f"{name}.fmu"
+        if not (path.is_file() and path.read_bytes() == data):
+            tmp = path.with_suffix(f".tmp{os.getpid()}")
+            tmp.write_bytes(data)
+            tmp.replace(path)
+        paths[name] = str(path)
+    return paths
+
+
+class FMUDistributor(WorkerPlugin):
+    """A Dask worker plugin that puts the FMUs into each worker's scratch folder once.
+
+    Parameters
+    ----------
+    fmus : dict
+        ``{model identifier: path}`` of the FMUs on the client.
+    required : tuple of str
+        The model identifiers every run needs.
+    log_level : int, optional
+        Level of the ``cosim`` logger on the workers (their FMU messages and run
+        failures, which the sweep's table records anyway).
+    """
+
+    def __init__(self, fmus: dict[str, str | Path], required: tuple[str, ...],
+                 log_level: int | None = None):
+        missing = [name for name in required if name not in fmus]
+        if missing:
+            raise ConfigurationError(f"A sweep needs the FMU(s) {', '.join(missing)}; got "
+                                     f"{', '.join(fmus) or 'none'}.")
+        self.blobs = {name: Path(fmus[name]).read_bytes() for name in required}
+        self.key = content_key(self.blobs)
+        self.name = f"cosim-fmus-{self.key[:16]}"
+        self.log_level = log_level
+
+    def setup(self, worker):
+        folder = Path(worker.local_directory) / "cosim-fmus" / self.key[:16]
+        _WORKER_FMUS[self.key] = cache_fmus(self.blobs, folder)
+        if self.log_level is not None:
+            logging.getLogger("cosim").setLevel(self.log_level)
+        logger.info("worker %s: FMUs cached in %s", worker.address, folder)
+
+    def teardown(self, worker):
+        _WORKER_FMUS.pop(self.key, None)
+
+
+def run_remote(task, run, key: str) -> dict:
+    """The Dask task: ``task(run, fmus)`` on this worker, with the FMUs the plugin cached."""
+    worker = get_worker()
+    paths = _WORKER_FMUS.get(key)
+    if paths is None:
+        raise CosimError(f"Worker {worker.address} has no FMUs with key {key[:16]}; the "
+                         f"FMU plugin was not set up on it.")
+    with _RUN_LOCK:
+        record = task(run, paths)
+    record["worker"] = worker.address
+    return record
+
+
+@contextmanager
+def dask_client(scheduler: str | None = None, workers: int | None = None):
+    """A ``distributed.Client`` on ``scheduler``, or on a new local cluster of processes."""
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise ConfigurationError(f"Cannot connect to the Dask scheduler at {scheduler!r}: "
+                                     f"{exc}") from exc
+        try:
+            try:
+                client.wait_for_workers(1, timeout=WORKER_WAIT_TIMEOUT)
+            except TimeoutError as exc:
+                raise ConfigurationError(f"The Dask scheduler at {scheduler!r} has no worker "
+                                         f"after {WORKER_WAIT_TIMEOUT:g} s.") from exc
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise ConfigurationError(f"The number of workers must be >= 1, got {workers}.")
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host=LOCAL_HOST,
+                      dashboard_address=f"{LOCAL_HOST}:0", silence_logs=logging.ERROR) as cluster:
+        with Client(cluster) as client:
+            yield client
+
+
+def _error_record(exc: BaseException) -> dict:
+    return {"metrics": {}, "error": f"{type(exc).__name__}: {exc}", "elapsed_s": float("nan"),
+            "worker": ""}
+
+
+def run_on_dask(task, runs: list, fmus: dict[str, str | Path], required: tuple[str, ...], *,
+                scheduler: str | None = None, workers: int | None = None, progress: bool = True,
+                worker_log_level: int | None = None):
+    """Run ``task(run, fmus)`` for every run (a :class:`cosim.sweep.spec.SweepRun`) on Dask;
+    ``task`` (a module-level function, sent by reference) returns the run's record.
+
+    Returns
+    -------
+    records : list of dict or None
+        One record per run, in run order (None for a run not done when interrupted).
+    n_workers : int
+        Workers of the cluster when the runs were submitted.
+    interrupted : bool
+        True if Ctrl-C stopped the sweep (the runs finished so far are kept).
+    run_s : float
+        Wall time from the submission of the first run to the last result [s]
+        (without starting the cluster and sending the FMUs).
+    """
+    distributor = FMUDistributor(fmus, required, worker_log_level)
+    records: list[dict | None] = [None] * len(runs)
+    interrupted = False
+    with dask_client(scheduler, workers) as client:
+        client.register_plugin(distributor, name=distributor.name)
+        info = client.scheduler_info()["workers"]
+        threaded = [w for w, i in info.items() if i.get("nthreads", 1) > 1]
+        if threaded:
+            logger.warning("%d Dask worker(s) have more than one thread; each runs one FMU run "
+                           "at a time (start workers with --nthreads 1).", len(threaded))
+        submitted = time.perf_counter()
+        futures = {client.submit(run_remote, task, run, distributor.key, pure=False,
+                                 key=f"cosim-sweep-run-{run.index}-{distributor.key[:8]}"):
+                   i for i, run in enumerate(runs)}
+        bar = tqdm(total=len(runs), desc="sweep", unit="run", disable=not progress)
+        errors = done = 0
+        try:
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    records[i] = future.result()
+                except Exception as exc:  # a task error (e.g. the worker died): record it
+                    records[i] = _error_record(exc)
+                    logger.warning("run %d failed on Dask: %s", runs[i].index, exc)
+                if records[i]["error"]:
+                    errors += 1
+                    bar.set_postfix(failed=errors)
+                done += 1
+                bar.update()
+        except KeyboardInterrupt:
+            interrupted = True
+            client.cancel(list(futures))
+            logger.warning("sweep interrupted after %d of %d runs", done, len(runs))
+        finally:
+            bar.close()
+        run_s = time.perf_counter() - submitted
+    return records, len(info), interrupted, run_s

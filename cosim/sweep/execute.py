@@ -1,0 +1,109 @@
+"""Executing a sweep: one run in a worker (:func:`execute_run`), the whole sweep on Dask
+(:func:`run_sweep`), and what it gave (:class:`SweepResult`). The format of a sweep is in
+:mod:`cosim.sweep`."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from cosim.engine.point import POINT_FMUS, run_point
+from cosim.sweep.checks import check_fmu_parameters, validate
+from cosim.sweep.cluster import run_on_dask
+from cosim.sweep.spec import SweepRun, SweepSpec, expand
+
+logger = logging.getLogger(__name__)
+
+
+def execute_run(run: SweepRun, fmus: dict[str, str | Path]) -> dict:
+    """Run one point in this process; never raises for a failed run.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (the run's metrics, empty if it raised), ``error`` (empty if it
+        completed or diverged; otherwise why it failed) and ``elapsed_s``.
+    """
+    started = time.perf_counter()
+    metrics, error = {}, ""
+    try:
+        result = run_point(run.point, fmus, keep_in_memory=False, controller_outputs=[])
+        metrics = {k: v for k, v in result.metrics.items() if k != "message"}
+        if not result.success and not result.diverged:
+            error = result.message
+    except Exception as exc:  # the row records why; the sweep goes on
+        error = f"{type(exc).__name__}: {exc}"
+    if error:
+        logger.warning("run %d failed: %s", run.index, error)
+    return {"metrics": metrics, "error": error, "elapsed_s": time.perf_counter() - started}
+
+
+@dataclass
+class SweepResult:
+    """The runs of a sweep and what each gave, in run order."""
+
+    spec: SweepSpec
+    runs: list[SweepRun]
+    records: list[dict | None]
+    """Per run: ``metrics``, ``error``, ``elapsed_s``, ``worker`` (None if never run)."""
+    elapsed_s: float
+    """Wall time of the whole sweep [s], starting the cluster included."""
+    run_s: float
+    """Wall time from the first submission to the last result [s]."""
+    n_workers: int
+    interrupted: bool = False
+
+    @property
+    def n_errors(self) -> int:
+        """Runs that failed (not counting those never run)."""
+        return sum(1 for r in self.records if r is not None and r["error"])
+
+    @property
+    def n_not_run(self) -> int:
+        """Runs not done because the sweep was interrupted."""
+        return sum(1 for r in self.records if r is None)
+
+    @property
+    def n_diverged(self) -> int:
+        return sum(1 for r in self.records if r is not None and r["metrics"].get("diverged"))
+
+
+def run_sweep(spec: SweepSpec, fmus: dict[str, str | Path], *, scheduler: str | None = None,
+              workers: int | None = None, progress: bool = True,
+              worker_log_level: int | None = None) -> SweepResult:
+    """Validate ``spec`` and run every point on Dask.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    fmus : dict
+        ``{"QuarterCarPlant": path, "SuspensionController": path}`` on this machine;
+        their bytes are sent once to every worker.
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``); by default a local
+        cluster of ``workers`` processes with one thread each is started.
+    workers : int, optional
+        Worker processes of the local cluster (default: the machine's cores).
+    progress : bool
+        Show a progress bar (tqdm).
+    worker_log_level : int, optional
+        Level of the ``cosim`` logger on the workers (default: left as it is).
+
+    Raises
+    ------
+    SweepSpecError
+        Before any run, if the specification is invalid.
+    """
+    validate(spec)
+    check_fmu_parameters(spec, fmus)
+    runs = expand(spec)
+    logger.info("sweep of %d runs", len(runs))
+    started = time.perf_counter()
+    records, n_workers, interrupted, run_s = run_on_dask(
+        execute_run, runs, fmus, POINT_FMUS, scheduler=scheduler, workers=workers,
+        progress=progress, worker_log_level=worker_log_level)
+    return SweepResult(spec, runs, records, time.perf_counter() - started, run_s, n_workers,
+                       interrupted)

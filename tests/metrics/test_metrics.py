@@ -1,0 +1,70 @@
+"""Metrics of a result, against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.engine.results import SimulationResult
+from cosim.metrics import iso2631
+from cosim.metrics.accumulator import compute_metrics, settling_time
+
+
+def _result(n=5001, h=1e-3, **signals):
+    t = np.arange(n) * h
+    base = {name: np.zeros(n) for name in ("body_displacement", "body_acceleration",
+                                           "suspension_stroke", "tire_load_ratio",
+                                           "actuator_force")}
+    base.update({k: v(t) if callable(v) else v for k, v in signals.items()})
+    return SimulationResult(time=t, signals=base, units={})
+
+
+def test_rms_peak_and_limits():
+    r = _result(body_displacement=lambda t: 0.02 * np.sin(2 * np.pi * 1.0 * t),
+                suspension_stroke=lambda t: np.where(t > 4.0, 0.2, 0.01),
+                tire_load_ratio=lambda t: np.where((t >= 1.0) & (t < 1.5), 1.2, 0.3),
+                actuator_force=lambda t: np.full_like(t, -300.0))
+    m = compute_metrics(r)
+    assert m["body_displacement_rms"] == pytest.approx(0.02 / math.sqrt(2), rel=1e-3)
+    assert m["body_displacement_peak"] == pytest.approx(0.02, rel=1e-6)
+    assert m["tire_load_ratio_peak"] == pytest.approx(1.2)
+    assert m["tire_load_ratio_time_over_1"] == pytest.approx(500 / 5001)
+    assert m["pr2_satisfied"] is False
+    assert m["suspension_stroke_peak"] == pytest.approx(0.2)
+    assert m["pr3_satisfied"] is False
+    assert m["actuator_force_rms"] == pytest.approx(300.0)
+    assert m["actuator_force_peak"] == pytest.approx(300.0)
+
+
+def test_weighted_acceleration_of_a_sine_uses_the_wk_gain():
+    f, amp = 4.0, 1.5
+    r = _result(n=40001, body_acceleration=lambda t: amp * np.sin(2 * np.pi * f * t))
+    m = compute_metrics(r)
+    gain = abs(iso2631.wk_frequency_response(f))
+    # The filter's start-up transient is included; over 40 s it costs well under 1 %.
+    assert m["body_acceleration_wk_rms"] == pytest.approx(amp / math.sqrt(2) * gain, rel=1e-2)
+    assert m["body_acceleration_rms"] == pytest.approx(amp / math.sqrt(2), rel=1e-3)
+    assert m["vdv"] > 0
+
+
+def test_settling_time_of_an_exponential():
+    t = np.arange(0, 5.001, 1e-3)
+    x = 0.06 * np.exp(-t / 0.5)
+    # |x| <= 2 % of x(0) from t = 0.5 ln 50 on.
+    assert settling_time(t, x) == pytest.approx(0.5 * math.log(50), abs=1e-3)
+    assert math.isnan(settling_time(t, 0.06 * np.cos(t)))
+    assert math.isnan(settling_time(t, np.zeros_like(t)))
+
+
+def test_coarse_step_leaves_iso_metrics_undefined():
+    r = _result(n=101, h=0.01, body_acceleration=lambda t: np.sin(t))
+    m = compute_metrics(r)
+    assert math.isnan(m["body_acceleration_wk_rms"]) and math.isnan(m["vdv"])
+
+
+def test_metric_names_list_what_the_accumulator_returns():
+    from cosim.metrics.accumulator import METRIC_NAMES
+
+    assert tuple(compute_metrics(_result())) == METRIC_NAMES

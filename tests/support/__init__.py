@@ -1,0 +1,1 @@
+"""Helpers of the tests: hosts, memcheck, test-only FMUs, paths."""

@@ -1,0 +1,101 @@
+"""Shared pieces of the third-party host tests (tests/test_hosts_*.py, tests/test_ssp.py):
+the experiment, the project master's result for it, and same-scheme references."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cosim.engine.controllers import make_controller
+from cosim.engine.delay import DelayBuffer
+from cosim.engine.experiment import Experiment
+from cosim.engine.master import run
+from cosim.roads import BumpRoad, SampledRoad
+
+#: The host experiment: 1 s of the default run (bump, tau = 40 ms, h = 1 ms).
+STOP, STEP, DELAY = 1.0, 0.001, 0.04
+N = round(STOP / STEP)
+#: Plant and controller settings that differ from the FMUs' defaults, so that a host which
+#: ignored the SSP's parameter set would not agree.
+PLANT_SET = {"x1_0": 0.05}
+CONTROLLER_SET = {"Gamma": 60.0}
+SENSORS = ("body_displacement", "body_velocity", "body_acceleration")
+
+
+def experiment(road=None) -> Experiment:
+    return Experiment(road=road or BumpRoad(), stop_time=STOP, step=STEP, delay=DELAY)
+
+
+def late_bump(start: float = 0.1) -> SampledRoad:
+    """The bump starting at ``start`` (flat before), sampled at the communication points,
+    so that every signal of the loop is exactly zero at t = 0."""
+    t = np.arange(N + 2) * STEP
+    return SampledRoad(t, BumpRoad().height(t - start), name=f"bump from {start:g} s")
+
+
+def master(fmus, exp: Experiment, plant=None, controller=None):
+    """The project master's closed loop (the ft controller, tau_nominal = tau)."""
+    ctrl = make_controller("ft", fmus["SuspensionController"], exp.delay, controller)
+    result = run(fmus["QuarterCarPlant"], exp, controller=ctrl, plant_parameters=plant,
+                 controller_outputs=[])
+    assert result.success, result.message
+    return result
+
+
+def zero_start_jacobi(exp: Experiment, plant: dict | None = None,
+                      controller: dict | None = None) -> dict[str, np.ndarray]:
+    """The closed loop on the cores, as a Jacobi master that never reads the initial outputs
+    (fmpy.ssp): during the first step every connected input is 0. Rows at t_1 ... t_n."""
+    from fmu_controller.core import AdaptiveSuspensionController
+    from fmu_controller.parameters import ControllerParameters
+    from fmu_plant.quarter_car import QuarterCar, QuarterCarParameters
+
+    h, n = exp.step, exp.n_steps
+    car = QuarterCar(QuarterCarParameters(**(plant or {})))
+    params = ControllerParameters(**{"tau_nominal": exp.delay, "law": "ft", **(controller or {})})
+    ctrl = AdaptiveSuspensionController(
+        dataclasses.replace(params, tau_nominal=params.tau_nominal + h), step_size=h)
+    buffer = DelayBuffer(exp.delay, h)
+    z = exp.road.height(np.arange(n + 1) * h)
+    y = car.outputs()
+    command = 0.0
+    rows = {name: np.empty(n) for name in [*y, "actuator_force"]}
+    for k in range(n):
+        delayed = buffer.push(command)
+        if k == 0:
+            sensors, z_k, v_k = (0.0, 0.0, 0.0), 0.0, 0.0
+        else:
+            sensors = tuple(y[s] for s in SENSORS)
+            z_k, v_k = float(z[k]), (float(z[k + 1]) - float(z[k])) / h
+        car.force, car.road_height, car.road_velocity = delayed, z_k, v_k
+        car.advance(h)
+        command = ctrl.step(*sensors, h)
+        y = car.outputs()
+        for name, value in y.items():
+            rows[name][k] = value
+        rows["actuator_force"][k] = command
+    return rows
+
+
+def rel_error(a, b) -> float:
+    """max |a - b| / max |b|."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+@pytest.fixture(scope="session")
+def exported_ssp(fmus, tmp_path_factory):
+    """The SSP of the host experiment with PLANT_SET and CONTROLLER_SET."""
+    from cosim.interop.ssp import export_ssp, loop_spec
+
+    path = tmp_path_factory.mktemp("ssp") / "loop.ssp"
+    return export_ssp(path, loop_spec(experiment(), {"law": "ft", **CONTROLLER_SET}, PLANT_SET),
+                      fmus)
+
+
+@pytest.fixture(scope="session")
+def master_result(fmus):
+    """The project master on the same experiment and settings as :func:`exported_ssp`."""
+    return master(fmus, experiment(), PLANT_SET, CONTROLLER_SET)
