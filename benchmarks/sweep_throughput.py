@@ -78,17 +78,20 @@ def dask_rate(n_workers: int, runs, fmus) -> tuple[float, float]:
     """Runs per second on a warmed-up local Dask cluster, and the busy fraction of the workers."""
     from distributed import wait
 
+    from cosim.engine.point import POINT_FMUS
     from cosim.sweep.cluster import FMUDistributor, dask_client, run_remote
+    from cosim.sweep.execute import execute_run
 
-    distributor = FMUDistributor(fmus)
+    distributor = FMUDistributor(fmus, POINT_FMUS)
     with dask_client(workers=n_workers) as client:
         client.register_plugin(distributor, name=distributor.name)
         addresses = list(client.scheduler_info()["workers"])
-        warm = [client.submit(run_remote, runs[0], distributor.key, pure=False, workers=[a],
-                              allow_other_workers=False) for a in addresses]
+        warm = [client.submit(run_remote, execute_run, runs[0], distributor.key, pure=False,
+                              workers=[a], allow_other_workers=False) for a in addresses]
         client.gather(warm)
         started = time.perf_counter()
-        futures = [client.submit(run_remote, run, distributor.key, pure=False) for run in runs]
+        futures = [client.submit(run_remote, execute_run, run, distributor.key, pure=False)
+                   for run in runs]
         wait(futures)
         elapsed = time.perf_counter() - started
         records = client.gather(futures)
@@ -124,8 +127,10 @@ def main(argv=None) -> None:
                              "median are reported (default 5)")
     args = parser.parse_args(argv)
 
-    from cosim.build.fmus import build_fmu
-    from cosim.sweep.execute import SWEEP_FMUS, expand, spec_from_dict, validate
+    from cosim.build import build_fmu
+    from cosim.engine.point import POINT_FMUS
+    from cosim.sweep.checks import validate
+    from cosim.sweep.spec import expand, spec_from_dict
 
     spec = spec_from_dict({
         "run": {"road": "iso8608-C", "controller": "ft", "speed": 20.0, "delay": 0.04,
@@ -136,7 +141,7 @@ def main(argv=None) -> None:
     names = ("ceiling", "pool", "dask", "busy", "total", "e2e")
     samples = {n: {k: [] for k in names} for n in args.workers}
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
-        fmus = {name: str(build_fmu(name, tmp)) for name in SWEEP_FMUS}
+        fmus = {name: str(build_fmu(name, tmp)) for name in POINT_FMUS}
         print(f"{len(runs)} runs of {args.stop_time:g} s (ft, ISO 8608 C, 20 m/s, "
               f"tau = 40 ms, h = 1 ms); {multiprocessing.cpu_count()} CPUs; "
               f"{args.repeats} repeats")

@@ -153,6 +153,7 @@ class AdaptiveSuspensionController:
         self.reset()
 
     # --- read-only quantities -------------------------------------------------------------
+    # A table, one line a quantity (the repetition is the table's, not code's).
     U = _read_only("U", "Force command U(t) [N] for the step that starts now (23).")
     Udot = _read_only("Udot", "Commanded force rate (24) of the last step [N/s].")
     Udot_applied = _read_only("Udot_applied", "Force rate integrated in the last step "

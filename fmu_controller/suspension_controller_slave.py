@@ -26,11 +26,8 @@ import numpy as np
 
 from fmu_common.slave import TableSlave, Variable
 from fmu_controller.core import AdaptiveSuspensionController
-from fmu_controller.errors import (
-    ControllerConfigurationError,
-    ControllerDivergenceError,
-    ControllerStepError,
-)
+from fmu_controller.errors import (ControllerConfigurationError, ControllerDivergenceError,
+                                   ControllerStepError)
 from fmu_controller.parameters import ControllerParameters
 
 _D = ControllerParameters()
@@ -43,6 +40,8 @@ def _csv(values) -> str:
     return ",".join(f"{v:g}" if isinstance(v, float) else str(v) for v in values)
 
 
+# The interface as a table (fmu_common.slave.Variable), one variable an entry: data, whose
+# repeated shape is the table's.
 _PARAMETERS = (
     Variable("K", "Real", "parameter", _D.K, "Gain K of S = K e1 + de1/dt (13), > 0", "1/s",
              min=0.0),

@@ -18,6 +18,8 @@ from fmu_common.delay_line import DelayConfigurationError, DelayLine
 from fmu_common.slave import TableSlave, Variable
 from fmu_delay.compensation import compensated_delay
 
+# The interface as a table (fmu_common.slave.Variable), one variable an entry: data, whose
+# repeated shape is the table's.
 _PARAMETERS = (
     Variable("delay", "Real", "parameter", 0.04,
              "Transport delay tau from the signal's source to the FMU this output feeds, >= "

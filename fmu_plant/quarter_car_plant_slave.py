@@ -16,6 +16,8 @@ from fmu_plant.quarter_car import QuarterCar, QuarterCarParameters
 
 _DEFAULTS = QuarterCarParameters()
 
+# The interface as a table (fmu_common.slave.Variable), one variable an entry: data, whose
+# repeated shape is the table's.
 _PARAMETERS = (
     Variable("m_s", "Real", "parameter", _DEFAULTS.m_s, "Sprung (body) mass", "kg", min=0.0),
     Variable("m_u", "Real", "parameter", _DEFAULTS.m_u, "Unsprung (wheel) mass", "kg", min=0.0),

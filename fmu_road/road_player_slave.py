@@ -25,6 +25,8 @@ _D = RoadPlayerParameters()
 #: The table file the SSP export bundles into resources/ (the default of ``table``).
 DEFAULT_TABLE = "road_table.csv"
 
+# The interface as a table (fmu_common.slave.Variable), one variable an entry: data, whose
+# repeated shape is the table's.
 _PARAMETERS = (
     Variable("road", "Integer", "parameter", ROADS.index(_D.road),
              "Road: 0 flat, 1 the bump of Sun, Gao and Kaynak (2013), 2 the table named by the "

@@ -6,12 +6,10 @@ from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES
-from cosim.cli.common import EXIT_OK, non_negative_float, positive_float
+from cosim.cli.common import EXIT_OK, add_experiment_options, experiment_from
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS
-from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.interop.ssp import COMPONENTS, PARAMETER_SET, export_ssp, loop_spec
-from cosim.roads import make_road
 
 #: Controllers an SSP can hold: those of the controller FMU (not passive).
 SSP_CONTROLLERS = tuple(name for name, preset in CONTROLLER_PRESETS.items() if preset)
@@ -31,26 +29,12 @@ def add_parser(subparsers):
                    help="a controller parameter (repeatable)")
     p.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE",
                    help="a plant parameter (repeatable)")
-    p.add_argument("--road", default=defaults.ROAD,
-                   help=f"road, as for cosim run (default: {defaults.ROAD})")
-    p.add_argument("--speed", type=positive_float, default=defaults.SPEED,
-                   help=f"vehicle speed [m/s] (default: {defaults.SPEED:g})")
-    p.add_argument("--delay", type=non_negative_float, default=defaults.DELAY,
-                   help=f"input delay tau [s] (default: {defaults.DELAY:g})")
-    p.add_argument("--step", type=positive_float, default=defaults.STEP,
-                   help=f"communication step [s] (default: {defaults.STEP:g})")
-    p.add_argument("--stop-time", type=positive_float, default=defaults.STOP_TIME,
-                   help=f"stop time [s] (default: {defaults.STOP_TIME:g})")
-    p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default="error",
-                   help="a sampled road shorter than the run: error (default) or hold")
-    p.add_argument("--fmu-dir", default=None, help="prebuilt FMUs (default: build from source)")
+    add_experiment_options(p)
     return cmd_export_ssp
 
 
 def cmd_export_ssp(args) -> int:
-    road = make_road(args.road, speed=args.speed, duration=args.stop_time)
-    experiment = Experiment(road=road, stop_time=args.stop_time, step=args.step,
-                            delay=args.delay, past_end=args.road_past_end)
+    experiment = experiment_from(args)
     spec = loop_spec(experiment, {**CONTROLLER_PRESETS[args.controller],
                                   **parse_settings(args.set)},
                      parse_settings(args.plant_set, "--plant-set"))

@@ -7,21 +7,13 @@ import sys
 from pathlib import Path
 
 from cosim import defaults
-from cosim.cli.common import (
-    EXIT_FAILED,
-    EXIT_INTERRUPTED,
-    EXIT_OK,
-    fmu_paths,
-    non_negative_float,
-    positive_float,
-)
+from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_experiment_options,
+                              experiment_from, fmu_paths)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, make_controller
-from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.master import run
 from cosim.engine.point import POINT_FMUS
 from cosim.engine.results import json_ready
-from cosim.roads import make_road
 
 
 def add_parser(subparsers):
@@ -33,41 +25,19 @@ def add_parser(subparsers):
                         f"(default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="set a controller FMU parameter, e.g. --set Gamma=80 (repeatable)")
-    p.add_argument("--road", default=defaults.ROAD,
-                   help="road: flat, bump, bumpy-random, rough-lane, belgian-block, iso8608-A ... "
-                        "iso8608-H, or the path of a .csv profile or an OpenCRG .crg file "
-                        f"(default: {defaults.ROAD})")
-    p.add_argument("--seed", type=int, default=defaults.SEED,
-                   help="seed of the random roads (default: each road's documented seed)")
-    p.add_argument("--lateral-offset", type=float, default=0.0,
-                   help="lateral position v [m] of the long section of an OpenCRG road (default 0)")
-    p.add_argument("--speed", type=positive_float, default=defaults.SPEED,
-                   help="vehicle speed [m/s] for distance profiles and the bump "
-                        f"(default: {defaults.SPEED:g})")
-    p.add_argument("--delay", type=non_negative_float, default=defaults.DELAY,
-                   help=f"actuator input delay tau [s] (default: {defaults.DELAY:g})")
-    p.add_argument("--step", type=positive_float, default=defaults.STEP,
-                   help=f"communication step [s] (default: {defaults.STEP:g})")
-    p.add_argument("--stop-time", type=positive_float, default=defaults.STOP_TIME,
-                   help=f"stop time [s] (default: {defaults.STOP_TIME:g})")
-    p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default="error",
-                   help="a sampled road shorter than the run: error (default) or hold its last height")
+    add_experiment_options(p)
     p.add_argument("--record-weights", action="store_true",
                    help="record the 64 FLS weights W_hat[i] in result.csv (default: only their "
                         "norm W_norm and the other diagnostics)")
-    p.add_argument("--out", default="out", help="output folder (default: out)")
-    p.add_argument("--fmu-dir", default=None,
-                   help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
+    p.add_argument("--out", default="out",
+                   help="output folder (default: out; the FMUs are built into OUT/fmus)")
     return cmd_run
 
 
 def cmd_run(args) -> int:
     out = Path(args.out)
-    road = make_road(args.road, speed=args.speed, duration=args.stop_time, seed=args.seed,
-                     lateral_offset=args.lateral_offset)
-    experiment = Experiment(road=road, stop_time=args.stop_time, step=args.step,
-                            delay=args.delay, past_end=args.road_past_end)
-    experiment.check()  # before any FMU is built
+    experiment = experiment_from(args)  # checked before any FMU is built
+    road = experiment.road
     settings = parse_settings(args.set)
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
     controller = make_controller(args.controller, fmus["SuspensionController"], args.delay,

@@ -2,12 +2,7 @@
 comfort measures, computed while the run streams (``accumulator``), with the ISO 2631-1
 W_k weighting filter (``iso2631``)."""
 
-from cosim.metrics.accumulator import (
-                                       METRIC_NAMES,
-                                       Z_MAX,
-                                       MetricsAccumulator,
-                                       compute_metrics,
-                                       settling_time,
-)
+from cosim.metrics.accumulator import (METRIC_NAMES, Z_MAX, MetricsAccumulator, compute_metrics,
+                                       settling_time)
 
 __all__ = ["METRIC_NAMES", "MetricsAccumulator", "Z_MAX", "compute_metrics", "settling_time"]

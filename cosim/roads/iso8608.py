@@ -49,22 +49,9 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = [
-    "BOUNDS",
-    "DEFAULT_FADE_IN_LENGTH",
-    "DEFAULT_N_COMPONENTS",
-    "DEFAULT_N_MAX",
-    "DEFAULT_N_MIN",
-    "DEFAULT_SPACING",
-    "N0",
-    "ROAD_CLASSES",
-    "ROAD_CLASS_GD_N0",
-    "WAVINESS",
-    "displacement_psd",
-    "gd_n0",
-    "half_cosine_ramp",
-    "synthesize_profile",
-]
+__all__ = ["BOUNDS", "DEFAULT_FADE_IN_LENGTH", "DEFAULT_N_COMPONENTS", "DEFAULT_N_MAX",
+           "DEFAULT_N_MIN", "DEFAULT_SPACING", "N0", "ROAD_CLASSES", "ROAD_CLASS_GD_N0",
+           "WAVINESS", "displacement_psd", "gd_n0", "half_cosine_ramp", "synthesize_profile"]
 
 #: Reference spatial frequency n0 of ISO 8608, in cycles/m.
 N0 = 0.1

@@ -40,6 +40,15 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
+def _finish_time_axes(fig, axes, path: Path) -> Path:
+    """Time on the x axis, a grid and the legend on every axis; save the figure."""
+    for ax in axes:
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    return _save(fig, path)
+
+
 def _finite_ylim(ax, series, margin=0.1):
     values = np.concatenate([s[np.isfinite(s)] for s in series if np.any(np.isfinite(s))])
     if values.size:
@@ -100,11 +109,7 @@ def requirements(outcomes: dict, road: str, label: str, controllers, z_max: floa
     a.set_ylabel("|F_t + F_b| / ((m_s + m_u) g) (–)")
     b.set_ylabel("suspension stroke z_s − z_u (cm)")
     a.set_title(f"PR2 and PR3, {label}")
-    for ax in (a, b):
-        ax.set_xlabel("time (s)")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, path)
+    return _finish_time_axes(fig, (a, b), path)
 
 
 def weights(outcomes: dict, road: str, label: str, laws, path: Path) -> Path:
@@ -153,11 +158,7 @@ def compensation(outcomes: dict, road: str, label: str, path: Path) -> Path:
     a.set_ylabel("body displacement x1 (cm)")
     b.set_ylabel("control force U (kN)")
     a.set_title(f"With and without delay compensation, τ = 40 ms, {label}")
-    for ax in (a, b):
-        ax.set_xlabel("time (s)")
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
-    return _save(fig, path)
+    return _finish_time_axes(fig, (a, b), path)
 
 
 def robustness(table: dict[str, list[tuple[float, float, bool]]], limits: dict[str, float],

@@ -1,11 +1,36 @@
-"""The FMU READMEs list every variable of the interface they document."""
+"""The READMEs document what the code has: every FMU's interface table lists exactly its
+variables, with their causality, type and unit; the README's result table the CSV columns
+in order."""
 
 from __future__ import annotations
 
+import importlib
+import re
+
 import pytest
+
+from cosim.engine.controllers import SCALAR_DIAGNOSTICS
+from cosim.engine.experiment import ControllerFMU, Experiment
+from cosim.engine.master import run
+from cosim.roads import BumpRoad
 from support.paths import REPO
 
-ROOT = REPO
+#: The row that stands for the 64 per-rule weights of the controller.
+WEIGHTS_ROW = "W_hat[1]` … `W_hat[64]"
+
+
+def interface_table(text: str) -> dict[str, dict[str, str]]:
+    """``{name: {column: cell}}`` of the table that starts with ``| name | causality |``."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| name | causality |"))
+    header = [c.strip() for c in lines[start].strip("|").split("|")]
+    rows = {}
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        rows[cells[0].strip("`")] = dict(zip(header, cells))
+    return rows
 
 
 @pytest.mark.parametrize("module,cls,readme", [
@@ -15,30 +40,30 @@ ROOT = REPO
     ("fmu_road.road_player_slave", "RoadPlayer", "fmu_road/README.md"),
     ("fmu_delay.input_delay_slave", "InputDelay", "fmu_delay/README.md"),
 ])
-def test_readme_interface_table_is_complete(module, cls, readme):
-    import importlib
+def test_readme_interface_table_is_exactly_the_interface(module, cls, readme):
+    variables = {v.name: v for v in getattr(importlib.import_module(module), cls).VARIABLES}
+    rows = interface_table((REPO / readme).read_text())
+    weights = [n for n in variables if n.startswith("W_hat[")]
+    expected = set(variables) - set(weights) | ({WEIGHTS_ROW} if weights else set())
+    assert set(rows) == expected, (f"stale rows {sorted(set(rows) - expected)}, missing "
+                                   f"{sorted(expected - set(rows))}")
+    for name, row in rows.items():
+        var = variables[weights[0] if name == WEIGHTS_ROW else name]
+        assert row["causality"] == var.causality, name
+        assert row["unit"] == (var.unit or ""), name
+        if "type" in row:
+            assert row["type"] == var.type, name
 
-    variables = getattr(importlib.import_module(module), cls).VARIABLES
-    text = (ROOT / readme).read_text()
-    rows = {line.split("|")[1].strip().strip("`") for line in text.splitlines()
-            if line.startswith("| `") and "` … `" not in line}
-    # The per-rule weights W_hat[1..64] share one row.
-    expected = {v.name for v in variables if not v.name.startswith("W_hat[")}
-    assert expected <= rows
-    assert all(name in expected or name not in {v.name for v in variables} for name in rows)
-    if any(v.name.startswith("W_hat[") for v in variables):
-        assert "`W_hat[1]` … `W_hat[64]`" in text
+
+def test_the_interface_check_sees_a_stale_row():
+    table = "| name | causality | unit | start | description |\n|---|---|---|---|---|\n"
+    rows = interface_table(table + "| `m_s` | parameter | kg | 600 | mass |\n"
+                                   "| `gone` | input | N | 0 | a removed input |\n")
+    assert set(rows) == {"m_s", "gone"} and rows["gone"]["causality"] == "input"
 
 
 def test_readme_result_table_lists_the_csv_columns_in_order(plant_fmu, controller_fmu):
-    import re
-
-    from cosim.engine.controllers import SCALAR_DIAGNOSTICS
-    from cosim.engine.experiment import ControllerFMU, Experiment
-    from cosim.engine.master import run
-    from cosim.roads import BumpRoad
-
-    text = (ROOT / "README.md").read_text()
+    text = (REPO / "README.md").read_text()
     start = text.index("## Results")
     table = text[start:text.index("`metrics.json`", start)]
     documented = [name for line in table.splitlines() if line.startswith("| `")

@@ -6,12 +6,8 @@ import timeit
 import numpy as np
 import pytest
 
-from fmu_controller import (
-    AdaptiveSuspensionController,
-    ControllerDivergenceError,
-    ControllerParameters,
-    ControllerStepError,
-)
+from fmu_controller import (AdaptiveSuspensionController, ControllerDivergenceError,
+                            ControllerParameters, ControllerStepError)
 from fmu_controller.replay import TRACE_SIGNALS, replay
 
 H = 1e-3
