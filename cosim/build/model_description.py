@@ -42,8 +42,14 @@ UNIT_BASE_EXPONENTS: dict[str, dict[str, int]] = {
 }
 
 
-def _fmt(value: float) -> str:
-    return f"{value:.16g}"
+def xml_value(value) -> str:
+    """A value as an XML attribute of FMI and SSP files: booleans ``true``/``false``,
+    floats their shortest round-trip form (``repr``), anything else ``str``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
 
 
 def complete_model_description(fmu_path: Path, variables, source) -> None:
@@ -87,7 +93,7 @@ def complete_model_description(fmu_path: Path, variables, source) -> None:
                 if value is None or (attr == "unit" and var.type != "Real"):
                     continue
                 text = value if attr == "unit" else (
-                    _fmt(value) if var.type == "Real" else str(int(value)))
+                    xml_value(float(value)) if var.type == "Real" else str(int(value)))
                 node.set(attr, text)
 
     structure = root.find("ModelStructure")

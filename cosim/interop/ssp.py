@@ -36,7 +36,6 @@ expect literally (they do not resolve XML namespaces).
 
 from __future__ import annotations
 
-import math
 import shutil
 import tempfile
 import zipfile
@@ -48,7 +47,7 @@ import numpy as np
 from fmpy import read_model_description
 
 from cosim.build.fmus import build_fmu
-from cosim.build.model_description import UNIT_BASE_EXPONENTS
+from cosim.build.model_description import UNIT_BASE_EXPONENTS, xml_value
 from cosim.errors import ConfigurationError
 from cosim.roads import BumpRoad, FlatRoad
 from fmu_road.road_profile import ROADS
@@ -92,14 +91,6 @@ def _register_namespaces() -> None:
 
 def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
-
-
-def _fmt(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else str(value)
-    return str(value)
 
 
 @dataclass
@@ -229,7 +220,7 @@ def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str])
         plist = ET.SubElement(pset, _q("ssv", "Parameters"))
         for name, type_, value, _unit in _parameter_values(md, params[comp]):
             p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": name})
-            ET.SubElement(p, _q("ssv", type_), {"value": _fmt(value)})
+            ET.SubElement(p, _q("ssv", type_), {"value": xml_value(value)})
     conns = ET.SubElement(system, _q("ssd", "Connections"))
     for a, ca, b, cb in CONNECTIONS:
         ET.SubElement(conns, _q("ssd", "Connection"), {
@@ -241,13 +232,13 @@ def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str])
             ET.SubElement(u, _q("ssc", "BaseUnit"),
                           {k: str(e) for k, e in UNIT_BASE_EXPONENTS.get(unit, {}).items()})
     experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {
-        "startTime": _fmt(float(spec.start_time)), "stopTime": _fmt(float(spec.stop_time))})
+        "startTime": xml_value(float(spec.start_time)), "stopTime": xml_value(float(spec.stop_time))})
     annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
     annotation = ET.SubElement(annotations, _q("ssc", "Annotation"),
                                {"type": "com.opensimulationplatform"})
     algorithm = ET.SubElement(annotation, _q("osp", "Algorithm"))
     ET.SubElement(algorithm, _q("osp", "FixedStepAlgorithm"),
-                  {"baseStepSize": _fmt(float(spec.step))})
+                  {"baseStepSize": xml_value(float(spec.step))})
     ET.indent(root)
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 

@@ -169,9 +169,9 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
     for key in (run_key(r, c, pe=pe) for r in ("a", "b") for pe in (False, True)
                 for c in ("ft", "emod")):
         r = m[key]
-        lines.append(f"| {key} | {_f(r.get('lambda_min_H_max'))} | "
-                     f"{_f(r.get('lambda_min_H_final'))} | {_f(r['body_displacement_rms'])} | "
-                     f"{_f(r['body_acceleration_rms'])} |")
+        lines.append(f"| {key} | {cell(r.get('lambda_min_H_max'))} | "
+                     f"{cell(r.get('lambda_min_H_final'))} | {cell(r['body_displacement_rms'])} | "
+                     f"{cell(r['body_acceleration_rms'])} |")
     conv = summary["weight_convergence"]
     lines += ["", "Weight convergence (W_norm within 5 % of its final value; variation of "
               "W_norm over the second half of the run):", "",
@@ -179,8 +179,8 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
               "|---|---|---|---|"]
     for key in sorted(conv):
         c = conv[key]
-        lines.append(f"| {key} | {_f(c['W_norm_final'])} | {_f(c['W_norm_settling_time'])} | "
-                     f"{_f(c['W_norm_second_half_variation'])} |")
+        lines.append(f"| {key} | {cell(c['W_norm_final'])} | {cell(c['W_norm_settling_time'])} | "
+                     f"{cell(c['W_norm_second_half_variation'])} |")
     lines += ["", _img(paths, "pe", "PE monitor"), "", "## Figures", ""]
     for key, title in (("fig4", "Fig. 4 roads"), ("fig5", "Fig. 5 displacement"),
                        ("fig6", "Fig. 6 acceleration"), ("fig7", "Fig. 7 PR2 and PR3"),
@@ -193,7 +193,8 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
     return path
 
 
-def _f(v) -> str:
+def cell(v) -> str:
+    """A value in a Markdown table: four significant digits, "–" where there is none."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "–"
     return f"{v:.4g}" if isinstance(v, float) else str(v)

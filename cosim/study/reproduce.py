@@ -34,7 +34,7 @@ from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
 from cosim.study import figures
 from cosim.study.keys import robust_key, robust_prefix, run_key
-from cosim.study.report import claims, write_report
+from cosim.study.report import cell, claims, write_report
 from cosim.study.runner import StudyRun, execute_all
 
 #: The paper's two roads (stand-ins, see road_data/README.md) and their adaptive gains.
@@ -163,14 +163,6 @@ def _row(key, outcome) -> dict:
     return row
 
 
-def _fmt(v) -> str:
-    if isinstance(v, bool) or v is None:
-        return str(v)
-    if isinstance(v, float):
-        return "–" if not math.isfinite(v) else f"{v:.4g}"
-    return str(v)
-
-
 def write_tables(rows: list[dict], out: Path) -> None:
     columns = list(dict.fromkeys(k for r in rows for k in r))
     with (out / "metrics.csv").open("w", newline="") as fh:
@@ -181,7 +173,7 @@ def write_tables(rows: list[dict], out: Path) -> None:
              "body_acceleration_wk_rms", "tire_load_ratio_peak", "suspension_stroke_peak",
              "actuator_force_rms", "diverged", "lambda_min_H_final"]
     lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
-    lines += ["| " + " | ".join(_fmt(r.get(c)) for c in shown) + " |" for r in rows]
+    lines += ["| " + " | ".join(cell(r.get(c)) for c in shown) + " |" for r in rows]
     (out / "metrics.md").write_text("\n".join(lines) + "\n")
 
 
