@@ -27,3 +27,19 @@ class FMUStepError(CosimError):
         self.instance = instance
         self.time = time
         self.reason = reason
+
+
+class SettingsError(ConfigurationError):
+    """Settings of a run with one or more problems, every one of them listed.
+
+    Attributes
+    ----------
+    problems : list of str
+        Each problem, a full sentence.
+    """
+
+    def __init__(self, problems: list[str], what: str = "The settings"):
+        self.problems = list(problems)
+        count = f"{len(self.problems)} problem" + ("s" if len(self.problems) != 1 else "")
+        lines = "".join(f"\n  - {p}" for p in self.problems)
+        super().__init__(f"{what} have {count}:{lines}")

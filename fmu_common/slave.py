@@ -329,6 +329,23 @@ class TableSlave(Fmi2Slave):
         return None
 
     # -- helpers ------------------------------------------------------------------
+    @classmethod
+    def parameter_problems(cls, values: dict[str, Any]) -> list[str]:
+        """The problems ``fmi2ExitInitializationMode`` would refuse these parameter values
+        with (the other parameters at their start values), found without FMI: a slave of
+        this class is made in this process and its core built from the parameters.
+
+        Lets a tool check settings before it builds or loads the FMU.
+        """
+        slave = cls(instance_name="parameter-check", resources=None)
+        for name, value in values.items():
+            setattr(slave, name, value)
+        try:
+            slave.initialize_core_only()
+        except Exception as exc:
+            return [str(p) for p in getattr(exc, "problems", None) or [exc]]
+        return []
+
     def parameter_values(self) -> dict[str, Any]:
         """Current values of every parameter, by name."""
         return {v.name: getattr(self, v.name) for v in self.VARIABLES if v.causality == "parameter"}

@@ -6,25 +6,34 @@ from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES
-from cosim.cli.common import EXIT_OK, add_experiment_options, experiment_from
+from cosim.cli.common import EXIT_OK, add_experiment_options, experiment_from, subcommand_parser
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS
+from cosim.engine.point import RunPoint
 from cosim.interop.ssp import COMPONENTS, PARAMETER_SET, export_ssp, loop_spec
 
 #: Controllers an SSP can hold: those of the controller FMU (not passive).
 SSP_CONTROLLERS = tuple(name for name, preset in CONTROLLER_PRESETS.items() if preset)
 
+HELP = "write the closed loop (road, controller, delay, plant) as an SSP"
+DESCRIPTION = """\
+Write the closed loop as an SSP 1.0 archive for any SSP-capable master.
+
+The archive holds the road-player, controller, input-delay and plant FMUs, their
+connections and parameters, so that the loop runs without the cosim master."""
+EXAMPLES = """\
+  cosim export-ssp                                          the paper's loop on the bump
+  cosim export-ssp --controller nocomp --road iso8608-C --out nocomp.ssp
+  python -m fmpy.ssp.simulation build/loop.ssp             (or: libcosim, Ecos, ...)"""
+
 
 def add_parser(subparsers):
-    p = subparsers.add_parser(
-        "export-ssp", help="write the closed loop (road, controller, delay, plant) as an SSP",
-        description="Write an SSP 1.0 archive with the road-player, controller, input-delay and "
-                    "plant FMUs, their connections and parameters, so that an SSP-capable "
-                    "master runs the closed loop without the cosim master.")
-    p.add_argument("--out", default="build/loop.ssp",
+    p = subcommand_parser(subparsers, "export-ssp", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("--out", default="build/loop.ssp", metavar="FILE",
                    help="the .ssp file (default: build/loop.ssp)")
     p.add_argument("--controller", default=defaults.CONTROLLER, choices=SSP_CONTROLLERS,
-                   help=f"controller preset (default: {defaults.CONTROLLER})")
+                   help=f"controller preset: {', '.join(SSP_CONTROLLERS)} "
+                        f"(default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a controller parameter (repeatable)")
     p.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE",
@@ -34,10 +43,14 @@ def add_parser(subparsers):
 
 
 def cmd_export_ssp(args) -> int:
+    controller = parse_settings(args.set)
+    plant = parse_settings(args.plant_set, "--plant-set")
+    RunPoint(road=args.road, controller=args.controller, delay=args.delay, speed=args.speed,
+             seed=args.seed, stop_time=args.stop_time, step=args.step,
+             parameters=tuple(controller.items()), plant_parameters=tuple(plant.items()),
+             lateral_offset=args.lateral_offset, past_end=args.road_past_end).check()
     experiment = experiment_from(args)
-    spec = loop_spec(experiment, {**CONTROLLER_PRESETS[args.controller],
-                                  **parse_settings(args.set)},
-                     parse_settings(args.plant_set, "--plant-set"))
+    spec = loop_spec(experiment, {**CONTROLLER_PRESETS[args.controller], **controller}, plant)
     fmus = None
     if args.fmu_dir:
         fmus = {n: Path(args.fmu_dir) / f"{n}.fmu" for n in FMU_SOURCES

@@ -4,17 +4,24 @@ from __future__ import annotations
 
 import json
 
-from cosim.cli.common import EXIT_FAILED, EXIT_OK
+from cosim.cli.common import EXIT_FAILED, EXIT_OK, subcommand_parser
 from cosim.interop.host_support import host_env
 
 
+HELP = "print what a non-Python FMI host needs to run an FMU here"
+DESCRIPTION = """\
+Print the environment a C/C++ FMI host needs to run one of our FMUs with this Python.
+
+The lines (LD_PRELOAD, and PYTHONPATH where the FMU does not record its package paths)
+are for a shell: eval "$(cosim host-env FMU)"."""
+EXAMPLES = """\
+  eval "$(cosim host-env build/fmus/SuspensionController.fmu)" && my-fmi-host ...
+  cosim host-env build/fmus/SuspensionController.fmu --json"""
+
+
 def add_parser(subparsers):
-    p = subparsers.add_parser(
-        "host-env", help="print what a non-Python FMI host needs to run an FMU here",
-        description="Print the environment (LD_PRELOAD, PYTHONPATH) a C/C++ FMI host needs to "
-                    "run a pythonfmu FMU with this Python installation, as shell lines: "
-                    "eval \"$(cosim host-env FMU)\".")
-    p.add_argument("fmu", help="the .fmu file")
+    p = subcommand_parser(subparsers, "host-env", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("fmu", metavar="FMU", help="the .fmu file")
     p.add_argument("--json", action="store_true", help="machine-readable output")
     return cmd_host_env
 

@@ -13,6 +13,7 @@ import argparse
 import importlib
 import logging
 import sys
+from importlib import metadata
 
 from cosim.cli.common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE
 from cosim.errors import ConfigurationError, CosimError
@@ -24,6 +25,7 @@ SUBCOMMANDS = {
     "reproduce": ("reproduce", "run the paper's section IV comparison and write the figures, "
                                "tables and report"),
     "sweep": ("sweep", "run many co-simulations over a grid or list of settings (Dask)"),
+    "plot": ("plot", "overlay the runs of several cosim run folders in one figure"),
     "build": ("build", "build the project's FMUs from source"),
     "export-ssp": ("export_ssp", "write the closed loop (road, controller, delay, plant) as an "
                                  "SSP"),
@@ -42,6 +44,7 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
                     "quarter-car plant (FMI 2.0 co-simulation FMUs).")
     parser.add_argument("-v", "--verbose", action="store_true",
                         help="log FMU messages and progress")
+    parser.add_argument("--version", action="version", version=f"cosim {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, help_text) in SUBCOMMANDS.items():
         if name == command:
@@ -50,6 +53,13 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         else:
             sub.add_parser(name, help=help_text, add_help=False)
     return parser
+
+
+def _version() -> str:
+    try:
+        return metadata.version("ft-suspension-cosim")
+    except metadata.PackageNotFoundError:
+        return "unknown (not installed)"
 
 
 def _command(argv: list[str]) -> str | None:

@@ -5,19 +5,31 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from cosim.cli.common import EXIT_OK, positive_int
+from cosim.cli.common import EXIT_OK, positive_int, subcommand_parser
 from cosim.study.reproduce import Settings, run_reproduction
+
+HELP = "run the paper's section IV comparison and write the figures, tables and report"
+DESCRIPTION = """\
+Reproduce the paper's section IV comparison and the studies it lacks.
+
+Runs passive, e-modification, the controller without delay compensation and the paper's
+controller on the paper's roads (and the added studies), and writes OUT/report.md (every
+claim with its numbers and a computed verdict), OUT/figures/ and OUT/metrics.csv."""
+EXAMPLES = """\
+  cosim reproduce                        everything, on built-in defaults
+  cosim reproduce --quick --out quick    2 s runs and a coarse delay grid (a smoke test)"""
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("reproduce", help="run the paper's section IV comparison and write "
-                                                "the figures, tables and report")
-    p.add_argument("--out", default="reproduction", help="output folder (default: reproduction)")
+    p = subcommand_parser(subparsers, "reproduce", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("--out", default="reproduction", metavar="DIR",
+                   help="output folder (default: reproduction)")
     p.add_argument("--quick", action="store_true",
                    help="a short version: 2 s runs and a coarse delay grid")
-    p.add_argument("--workers", type=positive_int, default=None,
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="parallel processes (default: the machine's cores)")
-    p.add_argument("--fmu-dir", default=None, help="where to build the FMUs (default: OUT/fmus)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR",
+                   help="where to build the FMUs (default: OUT/fmus)")
     return cmd_reproduce
 
 

@@ -1,75 +1,269 @@
-"""``cosim run``: one co-simulation, ``OUT/result.csv``, ``OUT/metrics.json`` and a summary."""
+"""``cosim run``: one co-simulation; ``OUT/result.csv`` (or ``.mf4``, ``.npz``),
+``OUT/metrics.json`` with the run's complete provenance, ``OUT/run.png`` and a summary.
+
+Every setting is checked before any FMU is built (:meth:`cosim.engine.point.RunPoint.
+problems`): a mistake exits with status 2, one message listing every problem, and writes
+nothing. ``--from OUT/metrics.json`` repeats a run bit for bit: every setting and FMU
+parameter is taken from the file, any option given beside it wins.
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import sys
+import time
+from datetime import datetime, timezone
 from pathlib import Path
 
-from cosim import defaults
+from tqdm import tqdm
+
+from cosim import defaults, provenance
 from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_experiment_options,
-                              experiment_from, fmu_paths)
+                              add_output_options, fmu_paths, subcommand_parser)
 from cosim.cli.settings import parse_settings
-from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, make_controller
-from cosim.engine.master import run
-from cosim.engine.point import POINT_FMUS
+from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, controller_fmu_name
+from cosim.engine.envelope import Envelope, stride_for
+from cosim.engine.outputs import FILE_NAMES, open_outputs
+from cosim.engine.parameters import parameter_defaults
+from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, POINT_FMUS, RunPoint, run_point
 from cosim.engine.results import json_ready
+from cosim.errors import ConfigurationError, SettingsError
+from cosim.roads import make_road, shipped_road_file
+from cosim.study.run_figure import plot_runs, view
+
+#: The options of a run and their built-in defaults (None for stop_time: the road decides).
+OPTION_DEFAULTS = {"controller": defaults.CONTROLLER, "road": defaults.ROAD,
+                   "seed": defaults.SEED, "lateral_offset": 0.0, "speed": defaults.SPEED,
+                   "delay": defaults.DELAY, "step": defaults.STEP, "stop_time": None,
+                   "road_past_end": "error", "record_weights": False, "format": ["csv"],
+                   "plot": True}
+
+HELP = "run one co-simulation and write its result, metrics and picture"
+DESCRIPTION = """\
+Run one co-simulation of the quarter-car plant and a controller FMU (or none: passive).
+
+Writes OUT/result.csv (or .mf4, .npz), OUT/metrics.json (the metrics and the run's complete
+provenance) and OUT/run.png. Every setting is checked before any FMU is built; a mistake
+exits with status 2 and writes nothing."""
+EXAMPLES = """\
+  cosim run                                        the paper's controller on the bump, 5 s
+  cosim run --controller passive --road iso8608-C --speed 20 --stop-time 30 --set plant.x1_0=0
+  cosim run --set Gamma=80 --set L=0.06 --format csv --format mdf4
+  cosim run --from out/metrics.json --out again    repeat a run bit for bit"""
 
 
 def add_parser(subparsers):
-    p = subparsers.add_parser("run", help="run one co-simulation and write result.csv and "
-                                          "metrics.json")
-    p.add_argument("--controller", default=defaults.CONTROLLER, choices=tuple(CONTROLLER_PRESETS),
-                   help="controller: passive (U = 0), ft (the paper's finite-time law), emod, "
-                        "sigma, gradient, frozen, nocomp (ft without delay compensation) "
+    p = subcommand_parser(subparsers, "run", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("--controller", default=None, choices=tuple(CONTROLLER_PRESETS),
+                   help="passive (U = 0), ft (the paper's finite-time law), emod, sigma, "
+                        "gradient, frozen, nocomp (ft without delay compensation) "
                         f"(default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="set a controller FMU parameter, e.g. --set Gamma=80 (repeatable)")
-    add_experiment_options(p)
-    p.add_argument("--record-weights", action="store_true",
-                   help="record the 64 FLS weights W_hat[i] in result.csv (default: only their "
-                        "norm W_norm and the other diagnostics)")
-    p.add_argument("--out", default="out",
-                   help="output folder (default: out; the FMUs are built into OUT/fmus)")
+                   help="an FMU parameter: a controller parameter (--set Gamma=80) or, with "
+                        "plant., a plant parameter (--set plant.x1_0=0) (repeatable)")
+    add_experiment_options(p, stop_time_default=None, detect=True)
+    p.add_argument("--record-weights", action="store_true", default=None,
+                   help="record the 64 FLS weights W_hat[i] too (default: only their norm "
+                        "W_norm and the other diagnostics)")
+    add_output_options(p, default_out="out")
+    p.add_argument("--from", dest="from_file", default=None, metavar="METRICS_JSON",
+                   help="repeat the run recorded in a metrics.json: its settings and FMU "
+                        "parameters, the options given here on top")
     return cmd_run
 
 
+def _recorded(path: str | None) -> tuple[dict, dict]:
+    """``(options, parameters)`` recorded in a metrics.json written by ``cosim run``."""
+    if path is None:
+        return {}, {}
+    try:
+        record = json.loads(Path(path).read_text())
+        options = {k: v["value"] for k, v in record["settings"].items()}
+        fmus = {"plant": PLANT_FMU, "controller": controller_fmu_name(options["controller"])}
+        parameters = {group: {k: v["value"] for k, v in values.items()
+                              if _repeat(fmus[group], k, v)}
+                      for group, values in record["parameters"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ConfigurationError(f"--from {path}: not a metrics.json written by cosim run "
+                                 f"({type(exc).__name__}: {exc}).") from None
+    return options, parameters
+
+
+def _repeat(fmu: str, name: str, recorded: dict) -> bool:
+    """Whether a recorded FMU parameter is set again to repeat the run: every value that
+    was set, and a default only where today's default differs from it. Values that follow
+    an option (``tau_nominal`` the delay, a controller's own values) follow it again, so
+    that an option given beside ``--from`` still acts."""
+    if recorded["source"] in ("delay", "controller"):
+        return False
+    if recorded["source"] != "default":
+        return True
+    return parameter_defaults(fmu).get(name) != recorded["value"]
+
+
+def _resolve(args) -> tuple[dict, dict]:
+    """``(values, sources)`` of every option: given here, recorded (--from), or default."""
+    recorded, _ = _recorded(args.from_file)
+    values, sources = {}, {}
+    for name, default in OPTION_DEFAULTS.items():
+        given = getattr(args, name, None)
+        if given not in (None, []):
+            values[name], sources[name] = given, "option"
+        elif name in recorded:
+            values[name], sources[name] = recorded[name], f"--from {args.from_file}"
+        else:
+            values[name], sources[name] = default, "default"
+    return values, sources
+
+
+def _stop_time(values: dict, sources: dict) -> None:
+    """Without a stop time, a run on a sampled road lasts as long as the road at the run's
+    speed (rounded down to a whole number of steps); on the other roads 5 s."""
+    if values["stop_time"] is not None:
+        return
+    road = make_road(values["road"], speed=values["speed"], seed=values["seed"],
+                     lateral_offset=values["lateral_offset"])
+    stop = defaults.STOP_TIME
+    if math.isfinite(road.end_time) and values["step"] > 0:
+        stop = math.floor(road.end_time / values["step"] + 1e-9) * values["step"]
+        sources["stop_time"] = "default: the road's duration"
+    values["stop_time"] = stop
+
+
+def _point(args, values: dict) -> tuple[RunPoint, dict, list[str]]:
+    """The run point of the options and settings, where each FMU parameter setting came
+    from (``--set`` or ``--from FILE``), and the problems found making them."""
+    problems = []
+    try:
+        settings = parse_settings(args.set)
+    except ConfigurationError as exc:
+        settings, problems = {}, [str(exc)]
+    _, recorded = _recorded(args.from_file)
+    controller = dict(recorded.get("controller", {}))
+    plant = dict(recorded.get("plant", {}))
+    sources = {"controller": dict.fromkeys(controller, f"--from {args.from_file}"),
+               "plant": dict.fromkeys(plant, f"--from {args.from_file}")}
+    for name, value in settings.items():
+        group, target = ("plant", plant) if name.startswith(PLANT_PREFIX) else \
+            ("controller", controller)
+        name = name.removeprefix(PLANT_PREFIX) if group == "plant" else name
+        target[name] = value
+        sources[group][name] = "--set"
+    point = RunPoint(road=values["road"], controller=values["controller"],
+                     delay=values["delay"], speed=values["speed"], seed=values["seed"],
+                     stop_time=values["stop_time"], step=values["step"],
+                     parameters=tuple(controller.items()), plant_parameters=tuple(plant.items()),
+                     lateral_offset=values["lateral_offset"], past_end=values["road_past_end"])
+    return point, sources, problems
+
+
+def _road_record(point: RunPoint, road) -> dict:
+    record = {"spec": point.road, "name": road.name, "seed": point.seed, "speed": point.speed,
+              "lateral_offset": point.lateral_offset}
+    path = shipped_road_file("belgian_block.crg") if point.road == "belgian-block" else \
+        Path(point.road)
+    if path.suffix.lower() in (".csv", ".crg") and path.is_file():
+        record.update(file=str(path.resolve()), sha256=provenance.file_sha256(path))
+    return record
+
+
+def _progress(quiet: bool, stop_time: float):
+    """A bar of simulated time on a terminal, shown once a run takes over a second."""
+    bar = tqdm(total=stop_time, unit="s", desc="simulated", delay=1.0, leave=False,
+               disable=quiet or not sys.stderr.isatty(),
+               bar_format="{desc}: {n:.1f}/{total:g} s |{bar}| {elapsed}<{remaining}")
+    return bar, lambda t: bar.update(t - bar.n)
+
+
 def cmd_run(args) -> int:
+    values, sources = _resolve(args)
+    problems = []
+    try:
+        _stop_time(values, sources)
+    except ConfigurationError as exc:
+        problems.append(str(exc))
+        values["stop_time"] = values["stop_time"] or defaults.STOP_TIME
+    point, setting_sources, found = _point(args, values)
+    problems += found + point.problems() + _output_problems(values["format"])
     out = Path(args.out)
-    experiment = experiment_from(args)  # checked before any FMU is built
-    road = experiment.road
-    settings = parse_settings(args.set)
+    if out.exists() and not out.is_dir():
+        problems.append(f"--out {out} is a file; give a folder (it is created if missing).")
+    if problems:
+        raise SettingsError(list(dict.fromkeys(problems)), "The run's settings")
+    started, wall = datetime.now(timezone.utc), time.perf_counter()
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
-    controller = make_controller(args.controller, fmus["SuspensionController"], args.delay,
-                                 settings)
+    experiment = point.experiment()
+    record = {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
+              "parameters": point.effective_parameters(setting_sources),
+              "provenance": {"software": provenance.software(),
+                             "fmus": {n: provenance.fmu_record(p) for n, p in fmus.items()},
+                             "road": _road_record(point, experiment.road),
+                             "command": ["cosim", *sys.argv[1:]],
+                             "started": started.isoformat(timespec="seconds")}}
+    envelope = None
+
+    def accumulators(columns):
+        nonlocal envelope
+        envelope = Envelope(columns, stride_for(experiment.n_steps + 1), point.step)
+        return [envelope] if values["plot"] else []
+
     out.mkdir(parents=True, exist_ok=True)
-    csv_path = out / "result.csv"
-    outputs = None if args.record_weights else SCALAR_DIAGNOSTICS
-    result = run(fmus["QuarterCarPlant"], experiment, controller=controller, csv_path=csv_path,
-                 keep_in_memory=False, controller_outputs=outputs)
-    metrics = dict(result.metrics)
-    metrics.update(controller=args.controller, road=road.name, delay=args.delay, step=args.step,
-                   stop_time=args.stop_time, speed=args.speed)
+    bar, progress = _progress(args.quiet, point.stop_time)
+    try:
+        result = run_point(point, fmus, keep_in_memory=False,
+                           controller_outputs=None if values["record_weights"]
+                           else SCALAR_DIAGNOSTICS,
+                           outputs=lambda c, u, d: open_outputs(out, values["format"], c, u, d,
+                                                                json_ready(record)),
+                           progress=progress, accumulators=accumulators)
+    finally:
+        bar.close()
+    record["provenance"]["wall_time_s"] = time.perf_counter() - wall
+    metrics = {**result.metrics, **record}
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(json_ready(metrics), indent=2, allow_nan=False) + "\n")
-    print(f"{args.controller} on {road.name}, tau = {args.delay * 1e3:g} ms, h = {args.step:g} s: "
-          f"{result.message}")
-    print(f"  body displacement  rms {metrics['body_displacement_rms']:.4g} m, "
-          f"peak {metrics['body_displacement_peak']:.4g} m")
-    print(f"  body acceleration  rms {metrics['body_acceleration_rms']:.4g} m/s2, "
-          f"peak {metrics['body_acceleration_peak']:.4g} m/s2")
-    print(f"  ISO 2631 W_k rms   {metrics['body_acceleration_wk_rms']:.4g} m/s2, "
-          f"VDV {metrics['vdv']:.4g} m/s1.75")
-    print(f"  suspension stroke  peak {metrics['suspension_stroke_peak']:.4g} m; "
-          f"tire-load ratio peak {metrics['tire_load_ratio_peak']:.4g}")
-    print(f"  actuator force     rms {metrics['actuator_force_rms']:.4g} N, "
-          f"peak {metrics['actuator_force_peak']:.4g} N")
-    if result.diverged:
-        print(f"  DIVERGED at t = {result.diverged_time:.6g} s")
-    print(f"wrote {csv_path} and {metrics_path}")
+    written = [out / FILE_NAMES[f] for f in dict.fromkeys(values["format"])] + [metrics_path]
+    if values["plot"] and envelope is not None:
+        units = {**result.units, "time": "s"}
+        written.append(plot_runs([view(point.controller, envelope, units)], out / "run.png",
+                                 title=f"{point.controller} on {experiment.road.name}, tau = "
+                                       f"{point.delay * 1e3:g} ms, h = {point.step:g} s"))
+    if not args.quiet:
+        _summary(point, experiment, metrics, sources, result, written)
     if not result.success:
         if result.message.startswith("interrupted"):
             return EXIT_INTERRUPTED
         print(f"error: {result.message}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def _output_problems(formats) -> list[str]:
+    if "mdf4" in formats:
+        try:
+            import asammdf  # noqa: F401  (the optional extra)
+        except ImportError:
+            return ["--format mdf4 needs asammdf: pip install \".[mdf]\" (or pip install "
+                    "asammdf)."]
+    return []
+
+
+def _summary(point, experiment, metrics, sources, result, written) -> None:
+    follows = " (the road's duration)" if sources["stop_time"].endswith("duration") else ""
+    print(f"{point.controller} on {experiment.road.name}, tau = {point.delay * 1e3:g} ms, "
+          f"h = {point.step:g} s, {point.stop_time:g} s{follows}: {result.message}")
+    m = metrics
+    print(f"  body displacement  rms {m['body_displacement_rms']:.4g} m, "
+          f"peak {m['body_displacement_peak']:.4g} m")
+    print(f"  body acceleration  rms {m['body_acceleration_rms']:.4g} m/s2, "
+          f"peak {m['body_acceleration_peak']:.4g} m/s2")
+    print(f"  ISO 2631 W_k rms   {m['body_acceleration_wk_rms']:.4g} m/s2, "
+          f"VDV {m['vdv']:.4g} m/s1.75")
+    print(f"  suspension stroke  peak {m['suspension_stroke_peak']:.4g} m; "
+          f"tire-load ratio peak {m['tire_load_ratio_peak']:.4g}")
+    print(f"  actuator force     rms {m['actuator_force_rms']:.4g} N, "
+          f"peak {m['actuator_force_peak']:.4g} N")
+    if result.diverged:
+        print(f"  DIVERGED at t = {result.diverged_time:.6g} s")
+    print(f"wrote {', '.join(str(p) for p in written)}")

@@ -14,28 +14,36 @@ import json
 import logging
 from pathlib import Path
 
-from cosim.cli.common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, fmu_paths, positive_int
+from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, fmu_paths, positive_int,
+                              subcommand_parser)
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
 from cosim.engine.point import POINT_FMUS
 from cosim.engine.results import json_ready
-from cosim.sweep.checks import check_fmu_parameters, validate
+from cosim.sweep.checks import validate
 from cosim.sweep.execute import run_sweep
 from cosim.sweep.plot import plot_sweep
 from cosim.sweep.spec import SweepSpec, SweepSpecError, expand, load_spec, with_overrides
 from cosim.sweep.table import summary_rows, write_runs, write_summary
 
 
+HELP = "run many co-simulations over a grid or list of settings (Dask)"
+DESCRIPTION = """\
+Run one co-simulation per point of a sweep, in parallel on Dask.
+
+Writes OUT/runs.csv (one row of metrics per run), OUT/sweep.png and OUT/sweep.json.
+Keys: road, controller, delay, speed, seed, stop_time, step, plant.NAME (a plant FMU
+parameter) or a controller FMU parameter (Gamma, L, k_s, ...). Every value is checked
+before any run starts. See docs/sweeps.md."""
+EXAMPLES = """\
+  cosim sweep examples/delay_margin.toml
+  cosim sweep --grid delay=0:0.1:0.02 --grid controller=ft,nocomp --set road=iso8608-C
+  cosim sweep --grid seed=0:19 --set road=iso8608-D --summary-over seed --workers 2"""
+
+
 def add_parser(subparsers):
     """Add the ``sweep`` subcommand to ``subparsers``; return its handler."""
-    p = subparsers.add_parser(
-        "sweep", help="run many co-simulations over a grid or list of settings (Dask) and "
-                      "write a table of metrics and a plot",
-        description="Run one co-simulation per point of a sweep, in parallel on Dask, and write "
-                    "OUT/runs.csv (one row of metrics per run), OUT/sweep.png and "
-                    "OUT/sweep.json. Keys: road, controller, delay, speed, seed, stop_time, "
-                    "step, plant.NAME (a plant FMU parameter) or a controller FMU parameter "
-                    "(Gamma, L, k_s, ...). See docs/sweeps.md.")
-    p.add_argument("spec", nargs="?", default=None,
+    p = subcommand_parser(subparsers, "sweep", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("spec", nargs="?", default=None, metavar="SPEC.toml",
                    help="sweep specification file (TOML); options below add to it")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a fixed value for every run, e.g. --set road=iso8608-C (repeatable)")
@@ -45,24 +53,27 @@ def add_parser(subparsers):
     p.add_argument("--zip", action="append", default=[], metavar="NAME=V1,V2,...",
                    help="values taken together with the other --zip lists of the same length "
                         "(repeatable)")
-    p.add_argument("--metric", default=None,
+    p.add_argument("--metric", default=None, metavar="NAME",
                    help="metric of the plot (default: body_acceleration_wk_rms)")
-    p.add_argument("--x", default=None, help="key on the plot's x axis")
-    p.add_argument("--y", default=None, help="key on the plot's y axis (a heat map)")
+    p.add_argument("--x", default=None, metavar="KEY",
+                   help="key on the plot's x axis (default: the first grid key)")
+    p.add_argument("--y", default=None, metavar="KEY",
+                   help="key on the plot's y axis, for a heat map (default: none)")
     p.add_argument("--log", action="store_true", default=None,
                    help="logarithmic colour scale or y axis")
     p.add_argument("--summary-over", action="append", default=[], metavar="NAME",
                    help="replicate key (e.g. seed): write summary.csv with mean, std, min and "
                         "max over it (repeatable)")
     cluster = p.add_mutually_exclusive_group()
-    cluster.add_argument("--workers", type=positive_int, default=None,
+    cluster.add_argument("--workers", type=positive_int, default=None, metavar="N",
                          help="worker processes of the local Dask cluster (default: the "
                               "machine's cores)")
     cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
                          help="submit to an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
                               "(its workers need this project installed)")
-    p.add_argument("--out", default="sweep", help="output folder (default: sweep)")
-    p.add_argument("--fmu-dir", default=None,
+    p.add_argument("--out", default="sweep", metavar="DIR",
+                   help="output folder (default: sweep)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR",
                    help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--dry-run", action="store_true",
@@ -110,15 +121,12 @@ def cmd_sweep(args) -> int:
     spec = build_spec(args)
     out = Path(args.out)
     if args.dry_run:
-        if args.fmu_dir is not None:
-            check_fmu_parameters(spec, fmu_paths(args.fmu_dir, out, POINT_FMUS))
         runs = expand(spec)
         print(f"{len(runs)} runs; swept: {', '.join(spec.swept) or 'nothing'}")
         for run in runs:
             print(f"  {run.index}: " + ", ".join(f"{k}={v}" for k, v in run.settings))
         return EXIT_OK
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
-    check_fmu_parameters(spec, fmus)
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter; failed runs are in the table
         logging.getLogger("distributed").setLevel(logging.ERROR)

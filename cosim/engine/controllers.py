@@ -39,6 +39,24 @@ SCALAR_DIAGNOSTICS = ["actuator_force_rate", "S", "r", "e_u", "regression_target
                       "O_norm", "lambda_min_H"]
 
 
+#: The FMU a controller of the presets runs in.
+CONTROLLER_FMU = "SuspensionController"
+
+
+def controller_fmu_name(name: str) -> str | None:
+    """The model identifier of the FMU the controller ``name`` runs in (None: passive)."""
+    return None if CONTROLLER_PRESETS.get(name) is None else CONTROLLER_FMU
+
+
+def preset_conflicts(name: str, parameters: dict) -> list[str]:
+    """Settings that contradict what the controller ``name`` is (``--controller emod
+    --set law=ft``): each a full sentence."""
+    preset = CONTROLLER_PRESETS.get(name) or {}
+    return [f"The controller {name} sets {key} = {preset[key]!r}; the setting {key} = "
+            f"{value!r} contradicts it (choose the controller instead)."
+            for key, value in parameters.items() if key in preset and value != preset[key]]
+
+
 def make_controller(name: str, controller_fmu: str | Path | None, delay: float,
                     parameters: dict | None = None) -> ControllerFMU | ForceCommand:
     """The controller ``name`` with the experiment's delay as nominal delay.
@@ -55,7 +73,10 @@ def make_controller(name: str, controller_fmu: str | Path | None, delay: float,
                                      f"{sorted(parameters)}.")
         return ForceCommand.passive()
     if controller_fmu is None:
-        raise ConfigurationError(f"The {name} controller needs the SuspensionController FMU.")
+        raise ConfigurationError(f"The {name} controller needs the {CONTROLLER_FMU} FMU.")
+    conflicts = preset_conflicts(name, parameters or {})
+    if conflicts:
+        raise ConfigurationError(" ".join(conflicts))
     values = {"tau_nominal": delay, **preset, **(parameters or {})}
     controller = ControllerFMU(Path(controller_fmu), values)
     controller.name = name

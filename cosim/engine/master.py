@@ -52,9 +52,13 @@ from __future__ import annotations
 
 import ctypes
 import logging
+import math
 import signal
 import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from time import perf_counter
+from typing import Callable
 
 import numpy as np
 
@@ -62,6 +66,7 @@ from cosim.engine.delay import DelayBuffer
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
 from cosim.engine.fmu_instance import FMUInstance
 from cosim.engine.loop import BLOCK_ROWS, BlockLayout, Loop, LoopState
+from cosim.engine.outputs import OutputFile
 from cosim.engine.recorder import Recorder
 from cosim.engine.results import SimulationResult
 from cosim.errors import ConfigurationError, FMUStepError
@@ -86,6 +91,13 @@ ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
 #: Units of the master's own columns.
 MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
                 "actuator_force": "N"}
+#: Descriptions of the master's own columns.
+MASTER_DESCRIPTIONS = {
+    "road_height": "road height z_r(t_k) applied over the step",
+    "road_velocity": "road slope over the step, (z_r(t_k+1) - z_r(t_k))/h",
+    "actuator_force_delayed": "force the plant received over the step: U(t_k - tau)",
+    "actuator_force": "the controller's force command U(t_k)",
+}
 
 
 def check_no_feedthrough(instance: FMUInstance, output: str) -> None:
@@ -112,7 +124,9 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         controller: ControllerFMU | ForceCommand | None = None,
         plant_parameters: dict | None = None, csv_path: str | Path | None = None,
         keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
-        block_rows: int = BLOCK_ROWS) -> SimulationResult:
+        block_rows: int = BLOCK_ROWS, outputs: Callable | None = None,
+        progress: Callable[[float], None] | None = None,
+        accumulators: Callable | None = None) -> SimulationResult:
     """Run one closed-loop (or open-loop) co-simulation.
 
     Parameters
@@ -135,6 +149,15 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         ``W_hat[i]`` included; reading fewer makes each step cheaper).
     block_rows : int
         Communication points stepped per block (the result does not depend on it).
+    outputs : callable, optional
+        ``outputs(columns, units, descriptions) -> [OutputFile, ...]``: the result files
+        to write while the run goes (:func:`cosim.engine.outputs.open_outputs`).
+    progress : callable, optional
+        Called with the simulated time reached after every block.
+    accumulators : callable, optional
+        ``accumulators(columns) -> [object, ...]``: objects with ``update(time, chunk)``
+        fed every block of rows, besides the metrics (e.g. an
+        :class:`~cosim.engine.envelope.Envelope` for a picture of the run).
 
     Returns
     -------
@@ -158,7 +181,10 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         wiring = _Wiring(plant, ctrl, controller_outputs)
         loop = Loop(wiring.layout, experiment, n_steps, buffer, controller, ctrl is not None,
                     block_rows)
-        return _run(wiring, loop, controller, plant_parameters or {}, csv_path, keep_in_memory)
+        files = list(outputs(wiring.columns, wiring.units, wiring.descriptions)) if outputs else []
+        extra = list(accumulators(wiring.columns)) if accumulators else []
+        return _run(wiring, loop, controller, plant_parameters or {}, csv_path, keep_in_memory,
+                    files, progress, extra)
     finally:
         for inst in reversed(instances):
             inst.free()
@@ -196,8 +222,13 @@ class _Wiring:
         self.columns = [*self.plant_out_names, *MASTER_UNITS, *self.diag_names]
         self.units = {n: plant.variable(n).unit or "" for n in self.plant_out_names}
         self.units.update(MASTER_UNITS)
+        self.descriptions = {n: plant.variable(n).description or ""
+                             for n in self.plant_out_names}
+        self.descriptions.update(MASTER_DESCRIPTIONS)
         if ctrl is not None:
             self.units.update({n: ctrl.variable(n).unit or "" for n in self.diag_names})
+            self.descriptions.update({n: ctrl.variable(n).description or ""
+                                      for n in self.diag_names})
         self.layout = BlockLayout(n_plant=len(self.plant_out_names),
                                   n_diagnostics=len(self.diag_names),
                                   i_x1=self.plant_out_names.index("body_displacement"),
@@ -249,26 +280,41 @@ def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
 
 
 def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_path,
-         keep_in_memory: bool) -> SimulationResult:
-    """Initialise, step the blocks, keep every row; the result whatever stopped the run."""
+         keep_in_memory: bool, files: list[OutputFile], progress,
+         extra_accumulators: list) -> SimulationResult:
+    """Initialise, step the blocks, keep every row; the result whatever stopped the run.
+
+    The road of the next block is computed in a second thread while a block is stepped (an
+    ISO 8608 road costs about 11 µs a point, numpy releasing the GIL for it); the values are
+    those a computation in turn would give."""
     exp, lay, rows, n_steps = loop.experiment, loop.layout, loop.rows, loop.n_steps
     metrics = MetricsAccumulator(wiring.columns, exp.step)
-    recorder = Recorder(wiring.columns, csv_path=csv_path, keep_in_memory=keep_in_memory,
-                        accumulators=[metrics])
+    recorder = Recorder(wiring.columns, outputs=files, csv_path=csv_path, units=wiring.units,
+                        descriptions=wiring.descriptions, keep_in_memory=keep_in_memory,
+                        accumulators=[metrics, *extra_accumulators])
     status = dict(success=True, message="completed", diverged=False, diverged_time=None)
     state = LoopState(exp.start_time)
     interrupt = _InterruptFlag()
+    ahead = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cosim-road")
+    logger.info("running %d steps of %g s (t = %g ... %g s) on %s, delay %g s", n_steps,
+                exp.step, exp.start_time, exp.stop_time, exp.road.name, exp.delay)
+    wall = perf_counter()
     try:
         z = loop.road(0, rows)
         _initialise(wiring, loop, controller, plant_parameters, z, state)
+        next_road = None
         for k0 in range(0, n_steps + 1, rows):
             k1 = min(k0 + rows, n_steps + 1)
             if k0:
                 loop.block[0, lay.plant:lay.road] = loop.block[rows, lay.plant:lay.road]
-                z = loop.road(k0, k1)
+                z = next_road.result()
+            if k1 <= n_steps:
+                next_road = ahead.submit(loop.road, k1, min(k1 + rows, n_steps + 1))
             loop.prepare(k0, k1, z, state)
             done = loop.step_block(k0, k1 - k0, state, interrupt)
             loop.hand_on(recorder, state, status, wiring.plant_out_names)
+            if progress is not None:
+                progress(exp.start_time + (k1 - 1) * exp.step)
             if done or state.stop is not None:
                 break
     except FMUStepError as exc:
@@ -280,10 +326,12 @@ def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_pa
         logger.warning("run interrupted at t = %.6g s", state.t)
     finally:
         interrupt.restore()
+        ahead.shutdown(wait=True, cancel_futures=True)
         try:  # the rows of the block so far, whatever stopped the loop
             loop.hand_on(recorder, state, status, wiring.plant_out_names)
         finally:
             recorder.close()
+    wall = perf_counter() - wall
     if keep_in_memory:
         time, signals = recorder.arrays()
     else:
@@ -292,6 +340,9 @@ def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_pa
                               units={n: wiring.units.get(n, "") for n in wiring.columns},
                               **status)
     result.metrics = metrics.result(**status)
+    simulated = (result.metrics["end_time"] or exp.start_time) - exp.start_time
+    logger.info("%s: %d rows in %.3g s of wall time (%.3g x real time)", status["message"],
+                recorder.rows_written, wall, simulated / wall if wall > 0 else math.inf)
     result.metadata.update(step=exp.step, delay=exp.delay, road=exp.road.name,
                            rows=recorder.rows_written,
                            controller=getattr(controller, "name", "fmu"))

@@ -2,9 +2,9 @@
 
 A run point is what every many-run tool varies -- the road by name, the controller by
 name, the delay, speed, road seed, stop time and step (:data:`cosim.defaults.RUN_DEFAULTS`)
--- plus parameters of the controller FMU and of the plant FMU. ``cosim reproduce`` and
-``cosim sweep`` both describe their runs as run points and run them with
-:func:`run_point`; ``cosim run`` is one run point too.
+-- plus parameters of the controller FMU and of the plant FMU. ``cosim run``, ``cosim
+reproduce`` and ``cosim sweep`` all describe their runs as run points, check them with
+:meth:`RunPoint.problems` before any FMU is built, and run them with :func:`run_point`.
 """
 
 from __future__ import annotations
@@ -12,16 +12,21 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from cosim import defaults
-from cosim.engine.controllers import make_controller
+from cosim.engine.controllers import (CONTROLLER_PRESETS, controller_fmu_name, make_controller,
+                                      preset_conflicts)
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
+from cosim.engine.parameters import check_parameters, parameter_defaults
 from cosim.engine.results import SimulationResult
+from cosim.errors import ConfigurationError, SettingsError
 from cosim.roads import make_road
 
 #: Prefix of a setting that names a plant FMU parameter (``plant.x1_0``).
 PLANT_PREFIX = "plant."
+#: The plant's FMU.
+PLANT_FMU = "QuarterCarPlant"
 #: The FMUs a run point loads.
-POINT_FMUS = ("QuarterCarPlant", "SuspensionController")
+POINT_FMUS = (PLANT_FMU, "SuspensionController")
 
 
 @dataclass(frozen=True)
@@ -41,37 +46,105 @@ class RunPoint:
     """Controller FMU parameters as ``(name, value)`` pairs (hashable)."""
     plant_parameters: tuple[tuple[str, object], ...] = ()
     """Plant FMU parameters as ``(name, value)`` pairs."""
+    lateral_offset: float = 0.0
+    """Lateral position v [m] of the long section of an OpenCRG road."""
+    past_end: str = "error"
+    """A sampled road shorter than the run: 'error' or 'hold' its last height."""
 
     @classmethod
     def from_settings(cls, settings: dict) -> "RunPoint":
         """A point from flat settings: run settings by their names, ``plant.NAME`` for a
-        plant parameter, any other name a controller parameter (the sweep's keys)."""
+        plant parameter, any other name a controller parameter (the sweep's keys). The
+        passive controller has no parameters: a sweep that combines it with gains of the
+        others runs it without them."""
         run_keys = {f.name for f in fields(cls)} & set(defaults.RUN_DEFAULTS)
         values = {k: v for k, v in settings.items() if k in run_keys}
         for key in ("delay", "speed", "stop_time", "step"):
             if key in values:
                 values[key] = float(values[key])
+        passive = controller_fmu_name(values.get("controller", defaults.CONTROLLER)) is None
         return cls(**values,
-                   parameters=tuple((k, v) for k, v in settings.items()
-                                    if k not in run_keys and not k.startswith(PLANT_PREFIX)),
+                   parameters=() if passive else tuple(
+                       (k, v) for k, v in settings.items()
+                       if k not in run_keys and not k.startswith(PLANT_PREFIX)),
                    plant_parameters=tuple((k[len(PLANT_PREFIX):], v) for k, v in
                                           settings.items() if k.startswith(PLANT_PREFIX)))
 
     def experiment(self) -> Experiment:
         """The experiment: the road made for this speed and length, the time grid, the delay."""
-        road = make_road(self.road, speed=self.speed, duration=self.stop_time, seed=self.seed)
-        return Experiment(road=road, stop_time=self.stop_time, step=self.step, delay=self.delay)
+        road = make_road(self.road, speed=self.speed, duration=self.stop_time, seed=self.seed,
+                         lateral_offset=self.lateral_offset)
+        return Experiment(road=road, stop_time=self.stop_time, step=self.step, delay=self.delay,
+                          past_end=self.past_end)
+
+    def problems(self) -> list[str]:
+        """Every problem of the point -- road, time grid, controller, FMU parameter names,
+        types, ranges, contradictions and the FMUs' own checks -- each a full sentence,
+        found without building or loading an FMU."""
+        problems = []
+        try:
+            problems += self.experiment().problems()
+        except ConfigurationError as exc:
+            problems.append(str(exc))
+        parameters = dict(self.parameters)
+        if self.controller not in CONTROLLER_PRESETS:
+            problems.append(f"Unknown controller {self.controller!r}; use one of "
+                            f"{', '.join(CONTROLLER_PRESETS)}.")
+        elif controller_fmu_name(self.controller) is None:
+            if parameters:
+                problems.append(f"The {self.controller} controller has no parameters; got "
+                                f"{', '.join(sorted(parameters))}.")
+        else:
+            problems += preset_conflicts(self.controller, parameters)
+            problems += check_parameters(controller_fmu_name(self.controller), parameters,
+                                         "controller")[1]
+        problems += check_parameters(PLANT_FMU, dict(self.plant_parameters), "plant",
+                                     PLANT_PREFIX)[1]
+        return problems
+
+    def check(self) -> None:
+        """Raise :class:`~cosim.errors.SettingsError` listing every problem of the point."""
+        problems = self.problems()
+        if problems:
+            raise SettingsError(problems, "The run's settings")
+
+    def effective_parameters(self, setting_sources: dict | None = None
+                             ) -> dict[str, dict[str, dict]]:
+        """Every FMU parameter the run uses, with its value and where the value comes from:
+        ``{"controller": {name: {"value": v, "source": s}}, "plant": {...}}``; ``source``
+        is ``default`` (the FMU's start value), ``controller`` (what the controller name
+        sets), ``delay`` (``tau_nominal`` follows the run's delay) or, for the values of
+        ``parameters`` and ``plant_parameters``, what ``setting_sources`` says
+        (``{"controller": {name: source}, "plant": {...}}``, e.g. ``--set``), else
+        ``setting``."""
+        given = setting_sources or {}
+
+        def settings(group, pairs):
+            return {n: {"value": v, "source": given.get(group, {}).get(n, "setting")}
+                    for n, v in pairs}
+
+        out = {}
+        fmu = controller_fmu_name(self.controller) if self.controller in CONTROLLER_PRESETS \
+            else None
+        if fmu is not None:
+            values = {n: {"value": v, "source": "default"}
+                      for n, v in parameter_defaults(fmu).items()}
+            values["tau_nominal"] = {"value": self.delay, "source": "delay"}
+            values.update({n: {"value": v, "source": "controller"}
+                           for n, v in (CONTROLLER_PRESETS[self.controller] or {}).items()})
+            values.update(settings("controller", self.parameters))
+            out["controller"] = values
+        plant = {n: {"value": v, "source": "default"}
+                 for n, v in parameter_defaults(PLANT_FMU).items()}
+        plant.update(settings("plant", self.plant_parameters))
+        out["plant"] = plant
+        return out
 
 
 def run_point(point: RunPoint, fmus: dict, **run_options) -> SimulationResult:
     """Run ``point`` with the FMUs ``{"QuarterCarPlant": path, "SuspensionController":
-    path}``; ``run_options`` go to :func:`cosim.engine.master.run`.
-
-    The passive controller takes no controller parameters: those of the point are
-    ignored for it (a sweep may combine a passive run with gains of the others).
-    """
-    parameters = dict(point.parameters) if point.controller != "passive" else None
+    path}``; ``run_options`` go to :func:`cosim.engine.master.run`."""
     controller = make_controller(point.controller, fmus["SuspensionController"], point.delay,
-                                 parameters)
-    return run(fmus["QuarterCarPlant"], point.experiment(), controller=controller,
+                                 dict(point.parameters))
+    return run(fmus[PLANT_FMU], point.experiment(), controller=controller,
                plant_parameters=dict(point.plant_parameters), **run_options)

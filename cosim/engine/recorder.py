@@ -1,11 +1,12 @@
-"""Row-by-row recording of a run: in memory, streamed to CSV in chunks, or both.
+"""Row-by-row recording of a run: in memory, streamed to result files in chunks, or both.
 
 A long drive (one hour at 1 kHz is 3.6 million rows) must not accumulate in
 memory: with ``keep_in_memory=False`` the recorder holds one chunk of rows,
-appends each full chunk to the CSV file and feeds it to the streaming metrics
-(:class:`cosim.metrics.MetricsAccumulator`), so memory stays bounded whatever
-the length of the run. The file is flushed on every exit path, so an error or
-an interruption leaves a complete, readable file of every row computed.
+hands each full chunk to the result files (:mod:`cosim.engine.outputs`) and to
+the streaming metrics (:class:`cosim.metrics.MetricsAccumulator`), so memory
+stays bounded whatever the length of the run. The files are finished on every
+exit path, so an error or an interruption leaves a complete, readable file of
+every row computed.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
+from cosim.engine.outputs import CsvOutput, OutputFile
 
 #: Rows per chunk.
 CHUNK_ROWS = 8192
@@ -25,15 +28,21 @@ class Recorder:
     ----------
     columns : list of str
         Signal names (without ``time``, which is the first value of each row).
+    outputs : list of OutputFile
+        Result files the rows are written to as they come.
     csv_path : path, optional
-        Stream the rows to this CSV file (FMI cross-check style).
+        A CSV result file (:class:`cosim.engine.outputs.CsvOutput`) besides ``outputs``.
+    units, descriptions : dict
+        Of the columns, for the files.
     keep_in_memory : bool
         Also keep every row, for :meth:`arrays`.
     accumulators : list
         Objects with ``update(time, chunk)`` called with every flushed chunk.
     """
 
-    def __init__(self, columns, *, csv_path: str | Path | None = None, keep_in_memory: bool = True,
+    def __init__(self, columns, *, outputs: list[OutputFile] = (),
+                 csv_path: str | Path | None = None, units: dict | None = None,
+                 descriptions: dict | None = None, keep_in_memory: bool = True,
                  accumulators=(), chunk_rows: int = CHUNK_ROWS):
         self.columns = list(columns)
         self.keep_in_memory = keep_in_memory
@@ -42,7 +51,10 @@ class Recorder:
         self._n = 0
         self._kept: list[np.ndarray] = []
         self.rows_written = 0
-        self._fh = _open_csv(csv_path, self.columns) if csv_path is not None else None
+        self.outputs = list(outputs)
+        if csv_path is not None:
+            self.outputs.append(CsvOutput(Path(csv_path), self.columns, units or {},
+                                          descriptions or {}))
 
     def append(self, time: float, values) -> None:
         """Add one row: ``time`` and the values of the columns in order."""
@@ -56,7 +68,7 @@ class Recorder:
     def extend(self, block: np.ndarray) -> None:
         """Add whole rows at once: ``block`` has ``time`` and the columns in order.
 
-        The rows are handed on at once (file, accumulators, memory) and copied if
+        The rows are handed on at once (files, accumulators, memory) and copied where
         kept, so the caller may reuse ``block``.
         """
         block = np.asarray(block, dtype=float)
@@ -67,7 +79,7 @@ class Recorder:
         self._hand_on(block)
 
     def flush(self) -> None:
-        """Hand the rows collected so far to the file, the accumulators and memory."""
+        """Hand the rows collected so far to the files, the accumulators and memory."""
         if self._n == 0:
             return
         self._hand_on(self._chunk[: self._n])
@@ -76,8 +88,8 @@ class Recorder:
     def _hand_on(self, block: np.ndarray) -> None:
         if len(block) == 0:
             return
-        if self._fh is not None:
-            _write_block(self._fh, block)
+        for output in self.outputs:
+            output.write(block)
         for acc in self.accumulators:
             acc.update(block[:, 0], block[:, 1:])
         if self.keep_in_memory:
@@ -85,11 +97,19 @@ class Recorder:
         self.rows_written += len(block)
 
     def close(self) -> None:
-        """Flush and close the file (safe to call twice)."""
-        self.flush()
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+        """Flush and finish every file (safe to call twice); the first error is raised
+        after all files are finished."""
+        try:
+            self.flush()
+        finally:
+            errors = []
+            for output in self.outputs:
+                try:
+                    output.close()
+                except Exception as exc:  # finish the other files first
+                    errors.append(exc)
+            if errors:
+                raise errors[0]
 
     def arrays(self) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """``(time, {name: values})`` of every row kept in memory."""
@@ -98,24 +118,3 @@ class Recorder:
         self.flush()
         data = np.concatenate(self._kept) if self._kept else np.empty((0, 1 + len(self.columns)))
         return data[:, 0].copy(), {n: data[:, i + 1].copy() for i, n in enumerate(self.columns)}
-
-
-def _open_csv(path: str | Path, columns: list[str]):
-    """Open ``path`` and write the quoted header, ``time`` first."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fh = path.open("w", newline="\n")
-    fh.write(",".join(f'"{n}"' for n in ["time", *columns]) + "\n")
-    return fh
-
-
-def _write_block(fh, block: np.ndarray) -> None:
-    np.savetxt(fh, block, delimiter=",", fmt="%.16g")
-    fh.flush()
-
-
-def write_rows(path: str | Path, columns: list[str], data: np.ndarray) -> Path:
-    """Write whole rows (time first) in the recorder's CSV format at once."""
-    with _open_csv(path, columns) as fh:
-        _write_block(fh, data)
-    return Path(path)

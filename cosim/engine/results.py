@@ -7,8 +7,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import polars as pl
 
-from cosim.engine.recorder import write_rows
+from cosim.engine.outputs import CsvOutput
+from cosim.errors import ConfigurationError
 
 
 @dataclass
@@ -55,19 +57,47 @@ class SimulationResult:
         return ["time", *self.signals]
 
     def to_csv(self, path: str | Path) -> Path:
-        """Write a CSV in the FMI cross-check style: quoted header, ``time`` first, ``%.16g``."""
+        """Write ``path`` in the CSV layout of :mod:`cosim.engine.outputs` (quoted header,
+        ``time`` first, every float round-trip exact; units in ``result.units.json``
+        beside it)."""
         columns = [self.time, *self.signals.values()]
         data = np.column_stack(columns) if len(self.time) else np.empty((0, len(columns)))
-        return write_rows(path, list(self.signals), data)
+        out = CsvOutput(Path(path), list(self.signals), self.units, {})
+        try:
+            out.write(data)
+        finally:
+            out.close()
+        return Path(path)
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a result CSV written by :meth:`SimulationResult.to_csv` into ``name -> array``."""
+    """Read a result CSV (:meth:`SimulationResult.to_csv`, ``cosim run``) into
+    ``name -> array``; every float as written, bit for bit."""
+    frame = pl.read_csv(path, infer_schema_length=0).cast(pl.Float64)
+    return {name: frame[name].to_numpy() for name in frame.columns}
+
+
+def result_blocks(path: str | Path, rows: int = 8192):
+    """``(columns, blocks)`` of a result file (``.csv``, ``.npz``, ``.mf4``): the column
+    names after ``time``, and an iterator of arrays of rows (``time`` first) of at most
+    ``rows`` rows, so that a long result is read in bounded memory."""
     path = Path(path)
-    with path.open() as fh:
-        names = [n.strip().strip('"') for n in fh.readline().strip().split(",")]
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    return {name: data[:, i] for i, name in enumerate(names)}
+    if path.suffix == ".csv":
+        lazy = pl.scan_csv(path, infer_schema_length=0).cast(pl.Float64)
+        names = lazy.collect_schema().names()
+        return names[1:], (frame.to_numpy() for frame in lazy.collect_batches(chunk_size=rows))
+    if path.suffix == ".npz":
+        data = np.load(path)
+        names = [n for n in data.files if n not in ("units", "descriptions", "metadata")]
+        table = np.column_stack([data[n] for n in names])
+        return names[1:], (table[i:i + rows] for i in range(0, len(table), rows))
+    if path.suffix == ".mf4":
+        from asammdf import MDF  # the optional extra
+
+        frame = MDF(path).to_dataframe(time_from_zero=False)
+        table = np.column_stack([frame.index.to_numpy(), frame.to_numpy()])
+        return list(frame.columns), (table[i:i + rows] for i in range(0, len(table), rows))
+    raise ConfigurationError(f"{str(path)!r} is not a result file (.csv, .npz or .mf4).")
 
 
 def json_ready(value):

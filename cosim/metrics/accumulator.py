@@ -39,7 +39,8 @@ from scipy.signal import sosfilt
 from cosim.defaults import Z_MAX
 from cosim.metrics import iso2631
 
-__all__ = ["METRIC_NAMES", "MetricsAccumulator", "Z_MAX", "compute_metrics", "settling_time"]
+__all__ = ["METRIC_NAMES", "METRIC_UNITS", "MetricsAccumulator", "Z_MAX", "compute_metrics",
+           "metric_label", "settling_time"]
 #: Settling band as a fraction of |x1(0)|.
 SETTLING_FRACTION = 0.02
 #: Lowest sampling rate [Hz] at which the W_k filter is evaluated.
@@ -54,6 +55,23 @@ METRIC_NAMES = (
     "actuator_force_rms", "actuator_force_peak", "settling_time", "pr2_satisfied",
     "pr3_satisfied", "diverged", "diverged_time", "success", "message", "end_time",
 )
+
+#: The unit of every numeric metric (the table of the module docstring; "1" = ratio).
+METRIC_UNITS = {
+    "body_displacement_rms": "m", "body_displacement_peak": "m",
+    "body_acceleration_rms": "m/s2", "body_acceleration_peak": "m/s2",
+    "body_acceleration_wk_rms": "m/s2", "vdv": "m/s1.75", "tire_load_ratio_peak": "1",
+    "tire_load_ratio_time_over_1": "1", "suspension_stroke_peak": "m",
+    "suspension_stroke_limit": "m", "actuator_force_rms": "N", "actuator_force_peak": "N",
+    "settling_time": "s", "diverged_time": "s", "end_time": "s",
+}
+
+
+def metric_label(name: str) -> str:
+    """An axis label of metric ``name``: the name with its unit, ``"vdv [m/s1.75]"``
+    (a name without a known unit stays as it is)."""
+    unit = METRIC_UNITS.get(name)
+    return f"{name} [{unit}]" if unit else name
 
 
 def _finite(x: np.ndarray) -> np.ndarray:

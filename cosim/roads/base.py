@@ -141,8 +141,9 @@ class SampledRoad(Road):
         steps = np.diff(abscissa)
         if np.any(steps <= 0):
             i = int(np.argmax(steps <= 0)) + 1
+            before, after = float(abscissa[i - 1]), float(abscissa[i])
             raise ConfigurationError(f"The {kind} of road {name} is not strictly increasing at "
-                                     f"sample {i + 1} ({abscissa[i - 1]!r} then {abscissa[i]!r}).")
+                                     f"sample {i + 1} ({before!r} then {after!r}).")
         if kind == "distance":
             if speed is None or not (math.isfinite(speed) and speed > 0):
                 raise ConfigurationError(f"A distance profile needs a speed > 0 m/s, got {speed!r}.")
@@ -227,8 +228,9 @@ def read_csv_profile(path: str | Path, speed: float = defaults.SPEED) -> Sampled
         if not np.all(np.isfinite(values[i])):
             raise ConfigurationError(f"{path}:{line}: non-finite value {row!r}.")
         if i > 0 and values[i, 0] <= values[i - 1, 0]:
+            previous = float(values[i - 1, 0])
             raise ConfigurationError(f"{path}:{line}: the {kind} {row[0].strip()} is not greater "
-                                     f"than the previous {values[i - 1, 0]!r}; the profile must be "
+                                     f"than the previous {previous!r}; the profile must be "
                                      f"strictly increasing.")
     if len(values) < 2:
         raise ConfigurationError(f"Road file {str(path)!r} has {len(values)} data row(s); at least "

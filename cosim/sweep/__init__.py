@@ -12,7 +12,7 @@ Specification format
 --------------------
 ::
 
-    title = "Delay robustness"      # optional, shown on the plot
+    title = "Delay robustness"      # optional, kept in sweep.json and the PNG's metadata
 
     [run]                           # fixed settings of every run
     road = "iso8608-C"
@@ -72,8 +72,10 @@ Validation
 The whole specification is checked before any run starts: unknown sections
 or keys, values of the wrong type or out of range, unknown roads or
 controllers, a stop time that is not a whole number of steps, zipped lists of
-unequal length, and FMU parameter names and types (against the FMUs' model
-descriptions). Every problem is reported at once, in one
-:class:`SweepSpecError`. A value that only the FMU can judge (``Gamma = -1``)
-makes that run fail: its row records the error and the sweep goes on.
+unequal length, and every run's FMU parameters: names, types and ranges
+(against the FMUs' model descriptions) and the FMUs' own checks
+(:mod:`cosim.engine.parameters`). Every problem is reported at once, in one
+:class:`SweepSpecError`. What only running can show (a value that makes the
+numbers overflow) makes that run fail: its row records the error and the
+sweep goes on.
 """

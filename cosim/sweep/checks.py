@@ -7,11 +7,10 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from fmpy import read_model_description
-
 from cosim.defaults import RUN_DEFAULTS
-from cosim.engine.controllers import CONTROLLER_PRESETS
-from cosim.engine.point import PLANT_PREFIX
+from cosim.engine.controllers import CONTROLLER_PRESETS, controller_fmu_name, preset_conflicts
+from cosim.engine.parameters import check_parameters
+from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, RunPoint
 from cosim.errors import ConfigurationError
 from cosim.metrics import METRIC_NAMES
 from cosim.roads import NAMED_ROADS, make_road
@@ -61,10 +60,9 @@ def _distinct(spec: SweepSpec, key: str) -> list:
 
 
 def validate(spec: SweepSpec) -> None:
-    """Check every value of the run settings, the plot and the summary; raise if any is bad.
-
-    FMU parameter names and types are checked by :func:`check_fmu_parameters`.
-    """
+    """Check every value of the run settings, the FMU parameters (against the FMUs'
+    variable tables and own checks, without building an FMU), the plot and the summary;
+    raise if any is bad."""
     problems: list[str] = []
     bad_keys = set()
     for key in RUN_DEFAULTS:
@@ -99,6 +97,8 @@ def validate(spec: SweepSpec) -> None:
             problems.append(f"summary.over names {key!r}, which is not a [grid] or [zip] key.")
     if spec.n_runs == 0:
         problems.append("The sweep has no runs.")
+    elif not bad_keys & {"controller"}:
+        problems.extend(_fmu_parameter_problems(spec))
     if problems:
         raise SweepSpecError(problems, spec.source)
 
@@ -121,32 +121,22 @@ def _road_coverage_problems(spec: SweepSpec) -> list[str]:
     return problems
 
 
-def check_fmu_parameters(spec: SweepSpec, fmus: dict[str, str | Path]) -> None:
-    """Check FMU parameter names and value types against the FMUs' model descriptions."""
-    problems: list[str] = []
-    descriptions = {}
-    for key in spec.keys:
-        if key in RUN_DEFAULTS:
-            continue
-        fmu, name = (("QuarterCarPlant", key[len(PLANT_PREFIX):]) if key.startswith(PLANT_PREFIX)
-                     else ("SuspensionController", key))
-        if fmu not in descriptions:
-            md = read_model_description(str(fmus[fmu]))
-            descriptions[fmu] = {v.name: v for v in md.modelVariables}
-        variable = descriptions[fmu].get(name)
-        if variable is None or variable.causality != "parameter":
-            known = sorted(n for n, v in descriptions[fmu].items() if v.causality == "parameter")
-            prefix = PLANT_PREFIX if fmu == "QuarterCarPlant" else ""
-            problems.append(f"{key!r} is neither a run setting ({', '.join(RUN_DEFAULTS)}) nor a "
-                            f"parameter of the {fmu} FMU ({', '.join(prefix + n for n in known)}).")
-            continue
-        for value in _distinct(spec, key):
-            ok = {"Real": is_number(value),
-                  "Integer": isinstance(value, int) and not isinstance(value, bool),
-                  "Boolean": isinstance(value, bool),
-                  "String": isinstance(value, str)}.get(variable.type, True)
-            if not ok:
-                problems.append(f"The {fmu} parameter {name} is of type {variable.type}; the value "
-                                f"{value!r} is not.")
-    if problems:
-        raise SweepSpecError(problems, spec.source)
+def _fmu_parameter_problems(spec: SweepSpec) -> list[str]:
+    """FMU parameters of every run: names, types, ranges, contradictions with the
+    controller, and the FMUs' own checks (:meth:`cosim.engine.point.RunPoint.problems`),
+    each distinct combination once."""
+    problems, seen = [], set()
+    for settings in spec.points():
+        point = RunPoint.from_settings(settings)
+        controller = (point.controller, point.parameters)
+        if controller not in seen and point.controller in CONTROLLER_PRESETS:
+            seen.add(controller)
+            fmu = controller_fmu_name(point.controller)
+            if fmu is not None:
+                problems += preset_conflicts(point.controller, dict(point.parameters))
+                problems += check_parameters(fmu, dict(point.parameters), "controller")[1]
+        if ("plant", point.plant_parameters) not in seen:
+            seen.add(("plant", point.plant_parameters))
+            problems += check_parameters(PLANT_FMU, dict(point.plant_parameters), "plant",
+                                         PLANT_PREFIX)[1]
+    return list(dict.fromkeys(problems))

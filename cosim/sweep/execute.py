@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cosim.engine.point import POINT_FMUS, run_point
-from cosim.sweep.checks import check_fmu_parameters, validate
+from cosim.sweep.checks import validate
 from cosim.sweep.cluster import run_on_dask
 from cosim.sweep.spec import SweepRun, SweepSpec, expand
 
@@ -98,7 +98,6 @@ def run_sweep(spec: SweepSpec, fmus: dict[str, str | Path], *, scheduler: str | 
         Before any run, if the specification is invalid.
     """
     validate(spec)
-    check_fmu_parameters(spec, fmus)
     runs = expand(spec)
     logger.info("sweep of %d runs", len(runs))
     started = time.perf_counter()

@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import itertools
 import math
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
+from cosim.metrics import metric_label
 from cosim.sweep.execute import SweepResult
 from cosim.sweep.spec import is_number
 from cosim.sweep.table import usable
@@ -53,6 +55,31 @@ def _label(key: str) -> str:
     units = {"delay": "delay τ [s]", "speed": "speed [m/s]", "stop_time": "stop time [s]",
              "step": "step [s]"}
     return units.get(key, key)
+
+
+def _values_text(values: list) -> str:
+    """``"ft, nocomp"``; a long numeric list as its range, ``"8 values 0 ... 0.07"``."""
+    if len(values) > 4 and all(is_number(v) for v in values):
+        return f"{len(values)} values {min(values):g} ... {max(values):g}"
+    shown = [f"{v:g}" if is_number(v) else str(v) for v in values[:6]]
+    return ", ".join(shown) + (f", ... ({len(values)} values)" if len(values) > 6 else "")
+
+
+def what_ran(result: SweepResult) -> str:
+    """A title made from the runs themselves: the metric, how many runs, each swept key with
+    the values that ran, and the road and controller when they were the same for every run
+    (``"body_acceleration_wk_rms [m/s2], 80 runs: delay 8 values 0 ... 0.07; speed 5, 10,
+    15, 20, 25; controller ft, nocomp; road iso8608-C"``)."""
+    spec = result.spec
+    parts = [f"{k} {_values_text(_unique(_column(result, k)))}" for k in spec.swept]
+    for key in ("controller", "road"):
+        if key not in spec.swept and result.runs:
+            values = _unique([getattr(run.point, key) for run in result.runs])
+            if len(values) == 1:
+                parts.append(f"{key} {values[0]}")
+    n = len(result.runs)
+    return (f"{metric_label(spec.plot.metric)}, {n} run{'s' if n != 1 else ''}"
+            + (": " + "; ".join(parts) if parts else ""))
 
 
 def choose_axes(result: SweepResult) -> tuple[str | None, str | None, list[str]]:
@@ -112,17 +139,19 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
                         bool(spec.summary.over))
             ax.set_xlabel(_label(x))
         if x is not None:
-            ax.set_ylabel(metric)
+            ax.set_ylabel(metric_label(metric))
         if spec.plot.log:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
-    title = spec.title or f"{metric} over {len(result.runs)} runs"
     marks = " (×)" if y is not None else "", " (!)" if y is not None else ""
+    title = textwrap.fill(what_ran(result), width=int(fig.get_figwidth() * 13))
     fig.suptitle(f"{title}\n{result.n_diverged} diverged{marks[0]}, "
-                 f"{result.n_errors} failed{marks[1]}")
+                 f"{result.n_errors} failed{marks[1]}", fontsize=10)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    # The specification's own title goes into the file's metadata, not over the plot,
+    # where it could contradict the runs (after --grid or --set changed them).
+    fig.savefig(path, dpi=120, metadata={"Title": spec.title} if spec.title else None)
     plt.close(fig)
     return path
 
@@ -177,7 +206,7 @@ def _heat_maps(plt, result, values, diverged, failed, x, y, combos, members, com
                             color="white", fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    fig.colorbar(image, ax=axes.ravel().tolist(), label=result.spec.plot.metric)
+    fig.colorbar(image, ax=axes.ravel().tolist(), label=metric_label(result.spec.plot.metric))
     return fig
 
 
@@ -229,5 +258,5 @@ def _histogram(ax, values, metric):
         ax.axvline(mean, color="k", label=f"mean {mean:.4g}")
         ax.axvspan(mean - std, mean + std, color="k", alpha=0.1, label=f"±1 std {std:.3g}")
         ax.legend()
-    ax.set_xlabel(metric)
+    ax.set_xlabel(metric_label(metric))
     ax.set_ylabel("runs")

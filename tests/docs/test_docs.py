@@ -64,8 +64,8 @@ def test_the_interface_check_sees_a_stale_row():
 
 def test_readme_result_table_lists_the_csv_columns_in_order(plant_fmu, controller_fmu):
     text = (REPO / "README.md").read_text()
-    start = text.index("## Results")
-    table = text[start:text.index("`metrics.json`", start)]
+    start = text.index("The columns of a result, in this order:")
+    table = text[start:text.index("\n\n", text.index("\n|", start))]
     documented = [name for line in table.splitlines() if line.startswith("| `")
                   for name in re.findall(r"`([^`]+)`", line.split("|")[1])]
     result = run(plant_fmu, Experiment(road=BumpRoad(), stop_time=0.01),

@@ -16,24 +16,15 @@ from pathlib import Path
 
 import pytest
 from support.paths import REPO
+from support.snippets import snippets
 
 pytestmark = pytest.mark.integration
 
 DOC = REPO / "docs" / "using-the-controller-fmu.md"
-_BLOCK = re.compile(r"^( *)```(sh|python)\n(.*?)^\1```", re.S | re.M)
-
-
-def snippets() -> list[tuple[str, str]]:
-    """``(language, code)`` of every runnable block, indentation removed."""
-    out = []
-    for indent, language, body in _BLOCK.findall(DOC.read_text()):
-        lines = [line[len(indent):] for line in body.splitlines()]
-        out.append((language, "\n".join(lines) + "\n"))
-    return out
 
 
 def test_the_page_has_runnable_snippets():
-    languages = [language for language, _ in snippets()]
+    languages = [language for language, _ in snippets(DOC)]
     assert languages.count("python") >= 5 and languages.count("sh") >= 3
 
 
@@ -41,7 +32,7 @@ def test_every_snippet_runs_in_order(tmp_path, capsys):
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}"
                                  f"{os.environ.get('PATH', '')}", "TMPDIR": str(tmp_path)}
     outputs, skipped = [], []
-    for language, code in snippets():
+    for language, code in snippets(DOC):
         needs = re.match(r"# needs: (.*)\n", code)
         missing = [t.strip() for t in needs.group(1).split(",")
                    if shutil.which(t.strip()) is None] if needs else []

@@ -83,8 +83,15 @@ def fmpy_driven(fmus, loop):
 
 
 def _clean_env(**extra) -> dict:
+    """This process's environment without Python's variables and without the folders of
+    virtual environments on PATH: an embedded interpreter looks its program name up on
+    PATH, and a ``pyvenv.cfg`` next to what it finds would add that environment's
+    site-packages (an activated venv would otherwise leak into the host)."""
     env = {k: v for k, v in os.environ.items()
-           if not k.startswith("PYTHON") and k != "LD_PRELOAD"}
+           if not k.startswith("PYTHON") and k not in ("LD_PRELOAD", "VIRTUAL_ENV")}
+    env["PATH"] = os.pathsep.join(
+        d for d in env.get("PATH", os.defpath).split(os.pathsep)
+        if d and not (Path(d).parent / "pyvenv.cfg").exists())
     env.update(extra)
     return env
 

@@ -68,3 +68,20 @@ def test_metric_names_list_what_the_accumulator_returns():
     from cosim.metrics.accumulator import METRIC_NAMES
 
     assert tuple(compute_metrics(_result())) == METRIC_NAMES
+
+
+def test_metric_units_are_those_of_the_documented_table():
+    """METRIC_UNITS (the axis labels of sweeps) and the table of the module docstring agree."""
+    from cosim.metrics import accumulator
+    from cosim.metrics.accumulator import METRIC_NAMES, METRIC_UNITS, metric_label
+
+    table = {}
+    for line in accumulator.__doc__.splitlines():
+        if line.startswith("``") and line.count("``") == 2:
+            name, rest = line[2:].split("``", 1)
+            table[name] = rest.split()[0]
+    numeric = {n: u for n, u in table.items() if u not in ("bool",)}
+    assert {n: METRIC_UNITS[n] for n in numeric} == numeric
+    assert set(METRIC_UNITS) <= set(METRIC_NAMES)
+    assert metric_label("vdv") == "vdv [m/s1.75]"
+    assert metric_label("pr2_satisfied") == "pr2_satisfied"

@@ -88,15 +88,18 @@ def test_item25_fatal_fmu_does_not_crash_the_master(faulty_plant_fmu):
 
 
 def test_item25_fmu_failure_gives_a_non_zero_exit(tmp_path, fmus):
+    """A run that fails inside an FMU (a spring so stiff the controller overflows; the
+    value passes every up-front check) exits 1 and still writes what it computed."""
     fmu_dir = str(next(iter(fmus.values())).parent)
-    proc = subprocess.run([sys.executable, "-m", "cosim", "run", "--set", "kappa=0",
+    proc = subprocess.run([sys.executable, "-m", "cosim", "run", "--set", "k_s=1e200",
                            "--fmu-dir", fmu_dir, "--out", "out"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1
-    assert "kappa = 0" in proc.stderr
+    assert "non-finite value" in proc.stderr
     assert "Traceback" not in proc.stderr
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["success"] is False
+    assert (tmp_path / "out" / "result.csv").stat().st_size > 0
 
 
 def test_item26_a_file_that_is_not_an_fmu_is_refused_before_the_run(tmp_path):

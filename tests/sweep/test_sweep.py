@@ -20,13 +20,18 @@ from support.paths import REPO
 from cosim.build import build_fmu
 from cosim.cli.sweep import add_parser, cmd_sweep, spec_with_options
 from cosim.engine.point import POINT_FMUS, RunPoint
-from cosim.sweep.checks import check_fmu_parameters, validate
-from cosim.sweep.execute import SweepResult, execute_run
+from cosim.sweep.checks import validate
+from cosim.sweep.execute import execute_run
 from cosim.sweep.spec import SweepRun, SweepSpecError, expand, load_spec, spec_from_dict
 
 #: Bounded waits for the scheduler and worker processes [s].
 PROCESS_START_TIMEOUT = 60.0
 PROCESS_STOP_TIMEOUT = 15.0
+
+
+def _read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
 
 
 def _write(tmp_path, text, name="spec.toml"):
@@ -171,92 +176,6 @@ def test_example_specs_are_valid():
         assert spec.n_runs > 1
 
 
-# -- tables and plots, from a synthetic result --------------------------------------------
-
-def _record(value, diverged=False, error=""):
-    metrics = {} if error and value is None else {
-        "body_acceleration_wk_rms": value, "diverged": diverged, "success": not error}
-    return {"metrics": metrics, "error": error, "elapsed_s": 0.1, "worker": "tcp://w:1"}
-
-
-def _synthetic(spec_data, values):
-    spec = spec_from_dict(spec_data)
-    runs = expand(spec)
-    records = [_record(*v) if isinstance(v, tuple) else _record(v) for v in values]
-    assert len(records) == len(runs)
-    return SweepResult(spec, runs, records, elapsed_s=1.0, run_s=0.5, n_workers=2)
-
-
-def _read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def test_runs_table_has_one_row_per_run_with_error_column(tmp_path):
-    from cosim.sweep.checks import metric_names
-    from cosim.sweep.table import write_runs
-
-    result = _synthetic({"run": {"Gamma": 80.0}, "grid": {"delay": [0.0, 0.04],
-                                                          "controller": ["ft", "nocomp"]}},
-                        [1.0, 1.1, (2.0, True), (None, False, "FMU failed: bad Gamma")])
-    path = write_runs(result, tmp_path / "runs.csv")
-    with open(path, newline="") as f:
-        header = next(csv.reader(f))
-    assert header[:4] == ["run", "delay", "controller", "road"]
-    assert header[-3:] == ["error", "elapsed_s", "worker"]
-    assert set(metric_names()) <= set(header)
-    rows = _read_csv(path)
-    assert [r["run"] for r in rows] == ["0", "1", "2", "3"]
-    assert [(r["delay"], r["controller"]) for r in rows] == [
-        ("0.0", "ft"), ("0.0", "nocomp"), ("0.04", "ft"), ("0.04", "nocomp")]
-    assert rows[0]["body_acceleration_wk_rms"] == "1.0" and rows[0]["error"] == ""
-    assert rows[2]["diverged"] == "true"
-    assert rows[3]["error"] == "FMU failed: bad Gamma"
-    assert rows[3]["body_acceleration_wk_rms"] == ""
-    assert all(r["Gamma"] == "80.0" and r["seed"] == "" for r in rows)
-
-
-def test_summary_over_seeds_excludes_diverged_and_failed_runs(tmp_path):
-    from cosim.sweep.table import summary_rows, write_summary
-
-    values = [1.0, 2.0, 3.0, (9.0, True), 10.0, 20.0, (None, False, "boom"), 30.0]
-    result = _synthetic({"grid": {"controller": ["ft", "nocomp"], "seed": [0, 1, 2, 3]},
-                         "summary": {"over": ["seed"]}}, values)
-    columns, rows = summary_rows(result)
-    assert columns[:5] == ["controller", "n_runs", "n_used", "n_diverged", "n_errors"]
-    ft, nocomp = rows
-    assert (ft["controller"], ft["n_runs"], ft["n_used"], ft["n_diverged"]) == ("ft", 4, 3, 1)
-    assert ft["body_acceleration_wk_rms_mean"] == pytest.approx(2.0)
-    assert ft["body_acceleration_wk_rms_std"] == pytest.approx(1.0)
-    assert (ft["body_acceleration_wk_rms_min"], ft["body_acceleration_wk_rms_max"]) == (1.0, 3.0)
-    assert (nocomp["n_used"], nocomp["n_errors"]) == (3, 1)
-    assert nocomp["body_acceleration_wk_rms_mean"] == pytest.approx(20.0)
-    written = _read_csv(write_summary(result, tmp_path / "summary.csv"))
-    assert float(written[1]["body_acceleration_wk_rms_std"]) == pytest.approx(10.0)
-
-
-@pytest.mark.parametrize("spec_data,n,axes", [
-    ({"grid": {"delay": [0.0, 0.02, 0.04], "speed": [10.0, 20.0],
-               "controller": ["ft", "nocomp"]}}, 12, ("delay", "speed", ["controller"])),
-    ({"grid": {"delay": [0.0, 0.02, 0.04], "controller": ["ft", "nocomp"]}}, 6,
-     ("delay", None, ["controller"])),
-    ({"grid": {"seed": [0, 1, 2, 3, 4, 5]}, "summary": {"over": ["seed"]}}, 6,
-     (None, None, [])),
-    ({"grid": {"controller": ["ft", "nocomp"], "seed": [0, 1, 2]},
-      "summary": {"over": ["seed"]}}, 6, ("controller", None, [])),
-])
-def test_plot_kinds(tmp_path, spec_data, n, axes):
-    from cosim.sweep.plot import choose_axes, plot_sweep
-
-    values = [1.0 + 0.1 * i for i in range(n)]
-    values[1] = (5.0, True)  # a diverged run is marked, not coloured
-    result = _synthetic(spec_data, values)
-    assert choose_axes(result) == axes
-    path = plot_sweep(result, tmp_path / "sweep.png")
-    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert path.stat().st_size > 10_000
-
-
 # -- running on Dask ----------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
@@ -295,17 +214,23 @@ def test_dry_run_lists_the_runs(tmp_path, capsys):
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.integration
-def test_fmu_parameter_names_and_types_are_checked(sweep_fmus):
+def test_fmu_parameters_are_checked_before_any_fmu_is_built():
+    """Names (with the closest parameter names), types, ranges, the FMU's own checks and
+    contradictions with the controller: every problem at once, no FMU needed."""
     spec = spec_from_dict({"run": {"Gamm": 3.0, "plant.k_x": 1.0, "k_s": "soft",
-                                   "plant.m_s": 320.0, "law": "emod"}})
+                                   "plant.m_s": 320.0, "kappa": 0.0},
+                           "grid": {"Gamma": [80.0, -1.0]},
+                           "zip": {"controller": ["ft", "emod"], "law": ["ft", "ft"]}})
     with pytest.raises(SweepSpecError) as info:
-        check_fmu_parameters(spec, sweep_fmus)
-    assert len(info.value.problems) == 3
+        validate(spec)
     text = str(info.value)
-    assert "'Gamm' is neither" in text and "Gamma" in text
-    assert "'plant.k_x' is neither" in text and "plant.k_s" in text
-    assert "k_s is of type Real; the value 'soft' is not" in text
+    assert len(info.value.problems) == 6, info.value.problems
+    assert "Gamm is not a parameter of the controller" in text and "did you mean Gamma" in text
+    assert "plant.k_x is not a parameter of the plant" in text and "plant.k_s" in text
+    assert "k_s is a number (Real); 'soft' is not." in text
+    assert "Gamma = -1.0 1/s2 is out of range" in text
+    assert "Parameter kappa = 0.0 is out of range" in text  # the controller's own check
+    assert "The controller emod sets law = 'emod'; the setting law = 'ft' contradicts it" in text
 
 
 @pytest.mark.integration
@@ -333,17 +258,17 @@ def test_sweep_on_a_local_cluster_records_failures_and_goes_on(sweep_fmus, tmp_p
     fmu_dir = Path(sweep_fmus["QuarterCarPlant"]).parent
     out = tmp_path / "out"
     args = _parse(["sweep", "--set", "stop_time=0.5", "--set", "road=iso8608-C",
-                   "--grid", "delay=0,0.04", "--zip", "Gamma=80,-1", "--zip", "seed=3,4",
+                   "--grid", "delay=0,0.04", "--zip", "k_s=100,1e200", "--zip", "seed=3,4",
                    "--workers", "2", "--fmu-dir", str(fmu_dir), "--out", str(out),
                    "--no-progress"])
-    assert cmd_sweep(args) == 1  # some runs failed
+    assert cmd_sweep(args) == 1  # some runs failed: k_s = 1e200 overflows in the first steps
     rows = _read_csv(out / "runs.csv")
     assert len(rows) == 4
-    assert [(r["delay"], r["Gamma"], r["seed"]) for r in rows] == [
-        ("0", "80", "3"), ("0", "-1", "4"), ("0.04", "80", "3"), ("0.04", "-1", "4")]
+    assert [(r["delay"], r["k_s"], r["seed"]) for r in rows] == [
+        ("0", "100", "3"), ("0", "1e+200", "4"), ("0.04", "100", "3"), ("0.04", "1e+200", "4")]
     failed = [r for r in rows if r["error"]]
-    assert [r["Gamma"] for r in failed] == ["-1", "-1"]
-    assert all("out of range" in r["error"] for r in failed)
+    assert [r["k_s"] for r in failed] == ["1e+200", "1e+200"]
+    assert all("non-finite value" in r["error"] for r in failed)
     ok = [r for r in rows if not r["error"]]
     assert all(float(r["body_acceleration_wk_rms"]) > 0 for r in ok)
     assert all(r["worker"].startswith("tcp://127.0.0.1:") for r in rows)

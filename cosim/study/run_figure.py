@@ -1,0 +1,110 @@
+"""The picture of one run, or of several overlaid (``cosim run`` writes ``OUT/run.png``;
+``cosim plot DIR ...`` overlays runs): road, body displacement, body acceleration and its
+ISO 2631-1 W_k-weighted value, suspension stroke against z_max, tire-load ratio against 1,
+the force command U and what the plant received, U(t - tau), with units.
+
+Each signal is drawn from an :class:`~cosim.engine.envelope.Envelope`: a line where a
+bucket holds one row, the band between minimum and maximum where it holds several.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cosim.defaults import Z_MAX
+from cosim.engine.envelope import WEIGHTED, Envelope, stride_for
+from cosim.engine.results import result_blocks
+
+#: The panels: (title, [(signal, label)], limits drawn as dashed lines).
+PANELS = (
+    ("road height", [("road_height", "z_r")], ()),
+    ("body displacement", [("body_displacement", "x1")], ()),
+    ("body acceleration", [("body_acceleration", "dx2/dt"), (WEIGHTED, "W_k-weighted")], ()),
+    ("suspension stroke", [("suspension_stroke", "x1 - x3")], (Z_MAX, -Z_MAX)),
+    ("tire-load ratio, eq. (5)", [("tire_load_ratio", "|F_t + F_b| / ((m_s + m_u) g)")],
+     (1.0,)),
+    ("actuator force", [("actuator_force", "U(t)"), ("actuator_force_delayed", "U(t - tau)")],
+     ()),
+)
+#: Units of the signals the result files do not describe.
+EXTRA_UNITS = {WEIGHTED: "m/s2"}
+
+
+@dataclass
+class RunView:
+    """What the figure draws of one run."""
+
+    label: str
+    time: np.ndarray
+    bands: dict[str, tuple[np.ndarray, np.ndarray]]
+    units: dict[str, str]
+    stride: int = 1
+
+
+def view(label: str, envelope: Envelope, units: dict[str, str]) -> RunView:
+    time, bands = envelope.arrays()
+    return RunView(label, time, bands, {**EXTRA_UNITS, **units}, envelope.stride)
+
+
+def view_of_file(label: str, path: str | Path, units: dict[str, str], rows: int,
+                 step: float) -> RunView:
+    """The view of a result file (read in blocks, bounded memory); ``rows`` is about how
+    many rows it holds (for the bucket size)."""
+    columns, blocks = result_blocks(path)
+    envelope = Envelope(columns, stride_for(rows), step)
+    for block in blocks:
+        envelope.update(block[:, 0], block[:, 1:])
+    return view(label, envelope, units)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_runs(views: list[RunView], path: str | Path, title: str = "") -> Path:
+    """Write the figure of the runs ``views`` to ``path``: for one run a colour per signal,
+    for several a colour per run (the second signal of a panel dashed)."""
+    plt = _plt()
+    fig, axes = plt.subplots(len(PANELS), 1, figsize=(9, 2.0 * len(PANELS)), sharex=True)
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, (panel, signals, limits) in zip(axes, PANELS):
+        unit = ""
+        for r, run in enumerate(views):
+            for s, (name, label) in enumerate(signals):
+                if name not in run.bands:
+                    continue
+                low, high = run.bands[name]
+                unit = unit or run.units.get(name, "")
+                # One run: a colour per signal; several: a colour per run, its second
+                # signal in a panel dashed.
+                colour = colours[(r if len(views) > 1 else s) % len(colours)]
+                style = "--" if len(views) > 1 and s else "-"
+                text = f"{run.label}: {label}" if len(views) > 1 else label
+                if np.array_equal(low, high, equal_nan=True):
+                    ax.plot(run.time, low, color=colour, ls=style, lw=0.8, label=text)
+                else:
+                    ax.fill_between(run.time, low, high, color=colour, alpha=0.35, lw=0,
+                                    label=f"{text} (min-max over {run.stride} steps)")
+                    ax.plot(run.time, low, run.time, high, color=colour, lw=0.4)
+        for i, limit in enumerate(limits):
+            ax.axhline(limit, color="k", ls=":", lw=0.8, label=None if i else "limit")
+        ax.set_ylabel(f"{panel}\n[{unit}]" if unit else panel, fontsize=8)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
