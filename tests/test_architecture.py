@@ -153,3 +153,17 @@ def test_no_source_file_is_over_450_lines():
         if n > MAX_LINES:
             long.append(f"{path.relative_to(REPO)}: {n} lines")
     assert long == []
+
+
+def test_pytest_collects_every_test_folder():
+    """No folder of tests/ matches pytest's norecursedirs (its default skips ``build``,
+    which would silently drop tests/build from the suite)."""
+    import fnmatch
+    import tomllib
+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["pytest"]
+    patterns = config["ini_options"]["norecursedirs"]
+    folders = {folder.name for test in (REPO / "tests").rglob("test_*.py")
+               for folder in test.relative_to(REPO / "tests").parents if folder.name}
+    skipped = sorted(f for f in folders if any(fnmatch.fnmatch(f, pat) for pat in patterns))
+    assert "build" in folders and skipped == []
