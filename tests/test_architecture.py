@@ -19,7 +19,7 @@ from cosim.build import FMU_SOURCES
 from support.paths import REPO
 
 PROJECT = ("cosim", "fmu_common", "fmu_controller", "fmu_plant", "fmu_road", "fmu_delay",
-           "road_data")
+           "fmu_baseline", "road_data")
 MAX_LINES = 450
 #: The command line: the `cosim` package entry point and cosim.cli.
 CLI = ("cosim.cli", "cosim.__main__")

@@ -71,6 +71,8 @@ FMU_SOURCES: dict[str, FmuSource] = {
                           variable_step=False),
     "InputDelay": _source("InputDelay", "fmu_delay.input_delay_slave", "fmu_delay",
                           variable_step=False),
+    "BaselineController": _source("BaselineController", "fmu_baseline.baseline_controller_slave",
+                                  "fmu_baseline", variable_step=False),
 }
 
 

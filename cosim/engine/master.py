@@ -72,7 +72,9 @@ __all__ = ["DELAYED_CONNECTION", "MASTER_UNITS", "ROAD_INPUTS", "SENSOR_CONNECTI
 
 logger = logging.getLogger(__name__)
 
-#: Plant outputs the controller senses (Remark 2 of the paper: x1, x2 and dx2/dt).
+#: Plant outputs the paper's controller senses (Remark 2 of the paper: x1, x2 and dx2/dt).
+#: Any controller FMU is wired the same way, by name: each of its inputs receives the plant
+#: output of the same name (the BaselineController's x1, x2, x3, x4), see :class:`_Wiring`.
 SENSOR_CONNECTIONS = (
     ("plant.body_displacement", "controller.body_displacement"),
     ("plant.body_velocity", "controller.body_velocity"),
@@ -170,11 +172,21 @@ class _Wiring:
     def __init__(self, plant: FMUInstance, ctrl: FMUInstance | None,
                  controller_outputs: list[str] | None):
         self.plant, self.ctrl = plant, ctrl
+        outputs = plant.names_with("output")
         sensors = [_local(s) for s, _ in SENSOR_CONNECTIONS]
+        if ctrl is not None:  # each controller input is fed by the plant output so named
+            wanted = ctrl.names_with("input")
+            missing = [n for n in wanted if n not in outputs]
+            if missing:
+                raise ConfigurationError(
+                    f"The controller {ctrl.path.name} has input(s) {', '.join(missing)} that "
+                    f"no output of {plant.path.name} is named like; the master connects each "
+                    f"controller input to the plant output of the same name.")
+            sensors = [n for n in outputs if n in wanted]
         plant.value_references(sensors)  # a missing sensor output is refused here
-        # The sensed outputs first: the controller reads them as one run of columns.
-        self.plant_out_names = sensors + [n for n in plant.names_with("output")
-                                          if n not in sensors]
+        # The sensed outputs first (in the plant's order): the controller reads them as one
+        # run of columns.
+        self.plant_out_names = sensors + [n for n in outputs if n not in sensors]
         self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1])]
         plant.value_references(self.plant_inputs)  # a missing variable is refused here
         self.diag_names: list[str] = []
@@ -191,7 +203,7 @@ class _Wiring:
                                              f"{unknown}; it has {', '.join(available)}.")
                 self.diag_names = [n for n in available if n in controller_outputs]
             self.ctrl_outputs = [force_name, *self.diag_names]
-            self.ctrl_inputs = [_local(d) for _, d in SENSOR_CONNECTIONS]
+            self.ctrl_inputs = sensors
             ctrl.value_references(self.ctrl_outputs + self.ctrl_inputs)
         self.columns = [*self.plant_out_names, *MASTER_UNITS, *self.diag_names]
         self.units = {n: plant.variable(n).unit or "" for n in self.plant_out_names}
