@@ -10,9 +10,9 @@ from cosim import defaults
 from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_experiment_options,
                               experiment_from, fmu_paths)
 from cosim.cli.settings import parse_settings
-from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, make_controller
+from cosim.engine.controllers import CONTROLLER_PRESETS, make_controller, scalar_diagnostics
 from cosim.engine.master import run
-from cosim.engine.point import POINT_FMUS
+from cosim.engine.point import point_fmus
 from cosim.engine.results import json_ready
 
 
@@ -21,10 +21,12 @@ def add_parser(subparsers):
                                           "metrics.json")
     p.add_argument("--controller", default=defaults.CONTROLLER, choices=tuple(CONTROLLER_PRESETS),
                    help="controller: passive (U = 0), ft (the paper's finite-time law), emod, "
-                        "sigma, gradient, frozen, nocomp (ft without delay compensation) "
-                        f"(default: {defaults.CONTROLLER})")
+                        "sigma, gradient, frozen, nocomp (ft without delay compensation); the "
+                        "baselines skyhook, groundhook, hybrid, lqr (with a state predictor over "
+                        f"the delay), lqr-nopredict (default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="set a controller FMU parameter, e.g. --set Gamma=80 (repeatable)")
+                   help="set a controller FMU parameter, e.g. --set Gamma=80 or --set c_sky=3000, "
+                        "or an LQR weight, e.g. --set lqr_q_stroke=100 (repeatable)")
     add_experiment_options(p)
     p.add_argument("--record-weights", action="store_true",
                    help="record the 64 FLS weights W_hat[i] in result.csv (default: only their "
@@ -39,12 +41,11 @@ def cmd_run(args) -> int:
     experiment = experiment_from(args)  # checked before any FMU is built
     road = experiment.road
     settings = parse_settings(args.set)
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
-    controller = make_controller(args.controller, fmus["SuspensionController"], args.delay,
-                                 settings)
+    fmus = fmu_paths(args.fmu_dir, out, point_fmus(args.controller))
+    controller = make_controller(args.controller, fmus, args.delay, settings)
     out.mkdir(parents=True, exist_ok=True)
     csv_path = out / "result.csv"
-    outputs = None if args.record_weights else SCALAR_DIAGNOSTICS
+    outputs = None if args.record_weights else scalar_diagnostics(args.controller)
     result = run(fmus["QuarterCarPlant"], experiment, controller=controller, csv_path=csv_path,
                  keep_in_memory=False, controller_outputs=outputs)
     metrics = dict(result.metrics)

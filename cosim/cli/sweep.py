@@ -16,9 +16,8 @@ from pathlib import Path
 
 from cosim.cli.common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, fmu_paths, positive_int
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
-from cosim.engine.point import POINT_FMUS
 from cosim.engine.results import json_ready
-from cosim.sweep.checks import check_fmu_parameters, validate
+from cosim.sweep.checks import check_fmu_parameters, required_fmus, validate
 from cosim.sweep.execute import run_sweep
 from cosim.sweep.plot import plot_sweep
 from cosim.sweep.spec import SweepSpec, SweepSpecError, expand, load_spec, with_overrides
@@ -111,13 +110,13 @@ def cmd_sweep(args) -> int:
     out = Path(args.out)
     if args.dry_run:
         if args.fmu_dir is not None:
-            check_fmu_parameters(spec, fmu_paths(args.fmu_dir, out, POINT_FMUS))
+            check_fmu_parameters(spec, fmu_paths(args.fmu_dir, out, required_fmus(spec)))
         runs = expand(spec)
         print(f"{len(runs)} runs; swept: {', '.join(spec.swept) or 'nothing'}")
         for run in runs:
             print(f"  {run.index}: " + ", ".join(f"{k}={v}" for k, v in run.settings))
         return EXIT_OK
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    fmus = fmu_paths(args.fmu_dir, out, required_fmus(spec))
     check_fmu_parameters(spec, fmus)
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter; failed runs are in the table

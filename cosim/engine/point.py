@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from cosim import defaults
-from cosim.engine.controllers import make_controller
+from cosim.engine.controllers import (SCALAR_DIAGNOSTICS, fmu_of, make_controller,
+                                     scalar_diagnostics)
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
 from cosim.engine.results import SimulationResult
@@ -20,8 +21,14 @@ from cosim.roads import make_road
 
 #: Prefix of a setting that names a plant FMU parameter (``plant.x1_0``).
 PLANT_PREFIX = "plant."
-#: The FMUs a run point loads.
-POINT_FMUS = ("QuarterCarPlant", "SuspensionController")
+#: The FMUs run points load: the plant and the controller FMUs (each point one of them).
+POINT_FMUS = ("QuarterCarPlant", "SuspensionController", "BaselineController")
+
+
+def point_fmus(controller: str) -> tuple[str, ...]:
+    """The FMUs a run with the controller ``controller`` loads."""
+    model = fmu_of(controller)
+    return ("QuarterCarPlant",) if model is None else ("QuarterCarPlant", model)
 
 
 @dataclass(frozen=True)
@@ -64,14 +71,17 @@ class RunPoint:
 
 
 def run_point(point: RunPoint, fmus: dict, **run_options) -> SimulationResult:
-    """Run ``point`` with the FMUs ``{"QuarterCarPlant": path, "SuspensionController":
-    path}``; ``run_options`` go to :func:`cosim.engine.master.run`.
+    """Run ``point`` with the FMUs ``{model identifier: path}`` (those of
+    :func:`point_fmus`); ``run_options`` go to :func:`cosim.engine.master.run`.
 
     The passive controller takes no controller parameters: those of the point are
     ignored for it (a sweep may combine a passive run with gains of the others).
+    ``controller_outputs = SCALAR_DIAGNOSTICS`` records the scalar diagnostics of the
+    point's controller, whichever it is (:func:`cosim.engine.controllers.scalar_diagnostics`).
     """
     parameters = dict(point.parameters) if point.controller != "passive" else None
-    controller = make_controller(point.controller, fmus["SuspensionController"], point.delay,
-                                 parameters)
+    controller = make_controller(point.controller, fmus, point.delay, parameters)
+    if run_options.get("controller_outputs") == SCALAR_DIAGNOSTICS and parameters is not None:
+        run_options["controller_outputs"] = scalar_diagnostics(point.controller)
     return run(fmus["QuarterCarPlant"], point.experiment(), controller=controller,
                plant_parameters=dict(point.plant_parameters), **run_options)

@@ -15,8 +15,10 @@ component      FMU                     role
 
 and the connections of the project's master (:mod:`cosim.engine.master`): the road
 into the plant, the sensors x1, x2, dx2/dt into the controller, and the force
-command through the delay into the plant. Every parameter of every FMU is
-written into one inline parameter set per component, named
+command through the delay into the plant. A baseline controller
+(``BaselineController.fmu``, :mod:`fmu_baseline`) takes the controller's place; each of
+its inputs is connected, as in the master, to the plant output of the same name. Every
+parameter of every FMU is written into one inline parameter set per component, named
 :data:`PARAMETER_SET`; the ``DefaultExperiment`` carries start and stop time and
 an Open Simulation Platform annotation with the fixed step.
 
@@ -65,11 +67,12 @@ SYSTEM_NAME = "ActiveSuspensionLoop"
 #: File name of the road table inside the RoadPlayer FMU's resources (sampled roads).
 ROAD_TABLE = "road_table.csv"
 
-#: Component name -> model identifier.
+#: Component name -> model identifier (with the paper's controller; see :func:`components`).
 COMPONENTS = {"road": "RoadPlayer", "controller": "SuspensionController", "delay": "InputDelay",
               "plant": "QuarterCarPlant"}
 
-#: (start component, start connector, end component, end connector).
+#: (start component, start connector, end component, end connector), with the paper's
+#: controller (see :func:`loop_connections`).
 CONNECTIONS = (
     ("road", "road_height", "plant", "road_height"),
     ("road", "road_velocity", "plant", "road_velocity"),
@@ -80,8 +83,16 @@ CONNECTIONS = (
     ("plant", "body_acceleration", "controller", "body_acceleration"),
 )
 #: Outputs exposed as connectors besides the connected ones (so importers record them).
-EXTRA_OUTPUTS = {"plant": ("wheel_displacement", "wheel_velocity", "suspension_stroke",
+EXTRA_OUTPUTS = {"plant": ("body_displacement", "body_velocity", "body_acceleration",
+                           "wheel_displacement", "wheel_velocity", "suspension_stroke",
                            "tire_force", "tire_load_ratio")}
+
+
+def loop_connections(controller_inputs: list[str]) -> tuple[tuple[str, str, str, str], ...]:
+    """:data:`CONNECTIONS` for a controller with the inputs ``controller_inputs``: each fed
+    by the plant output of the same name, as the project's master wires it."""
+    others = [c for c in CONNECTIONS if (c[0], c[2]) != ("plant", "controller")]
+    return (*others, *(("plant", name, "controller", name) for name in controller_inputs))
 
 
 def _register_namespaces() -> None:
@@ -111,17 +122,25 @@ class LoopSpec:
     plant_parameters: dict = field(default_factory=dict)
     road_table: tuple | None = None
     name: str = SYSTEM_NAME
+    controller_model: str = COMPONENTS["controller"]
+    """The controller component's FMU: ``SuspensionController`` or ``BaselineController``."""
+
+
+def components(spec: LoopSpec) -> dict[str, str]:
+    """Component name -> model identifier of the loop ``spec`` describes."""
+    return {**COMPONENTS, "controller": spec.controller_model}
 
 
 def loop_spec(experiment, controller_parameters: dict | None = None,
-              plant_parameters: dict | None = None) -> LoopSpec:
+              plant_parameters: dict | None = None,
+              controller_model: str = COMPONENTS["controller"]) -> LoopSpec:
     """The :class:`LoopSpec` of a :class:`cosim.engine.experiment.Experiment`.
 
     The bump and the flat road become RoadPlayer parameters; any other road is
     sampled at the communication points :math:`t_0 + k h`, :math:`k = 0 \\dots n + 1`,
     into a table, so that the player returns exactly the master's samples.
     The controller's ``tau_nominal`` defaults to the experiment's delay, as in
-    :func:`cosim.engine.controllers.make_controller`.
+    :func:`cosim.engine.controllers.make_controller`; ``controller_model`` names its FMU.
     """
     n = experiment.check()
     road = experiment.road
@@ -141,7 +160,8 @@ def loop_spec(experiment, controller_parameters: dict | None = None,
     return LoopSpec(start_time=t0, stop_time=experiment.stop_time, step=h,
                     delay=experiment.delay, road_parameters=road_parameters,
                     controller_parameters=controller,
-                    plant_parameters=dict(plant_parameters or {}), road_table=table)
+                    plant_parameters=dict(plant_parameters or {}), road_table=table,
+                    controller_model=controller_model)
 
 
 def _component_parameters(spec: LoopSpec) -> dict[str, dict]:
@@ -194,11 +214,14 @@ def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str])
                        "-> controller, controller -> input delay -> plant"})
     elements = ET.SubElement(system, _q("ssd", "Elements"))
     used: dict[str, dict[str, list[str]]] = {c: {"input": [], "output": []} for c in COMPONENTS}
-    for a, ca, b, cb in CONNECTIONS:
+    connections = loop_connections(
+        [v.name for v in model_descriptions["controller"].modelVariables
+         if v.causality == "input"])
+    for a, ca, b, cb in connections:
         used[a]["output"].append(ca)
         used[b]["input"].append(cb)
     for comp, extra in EXTRA_OUTPUTS.items():
-        used[comp]["output"].extend(extra)
+        used[comp]["output"].extend(n for n in extra if n not in used[comp]["output"])
     units: dict[str, dict] = {}
     params = _component_parameters(spec)
     for comp in COMPONENTS:
@@ -222,7 +245,7 @@ def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str])
             p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": name})
             ET.SubElement(p, _q("ssv", type_), {"value": xml_value(value)})
     conns = ET.SubElement(system, _q("ssd", "Connections"))
-    for a, ca, b, cb in CONNECTIONS:
+    for a, ca, b, cb in connections:
         ET.SubElement(conns, _q("ssd", "Connection"), {
             "startElement": a, "startConnector": ca, "endElement": b, "endConnector": cb})
     if units:
@@ -269,7 +292,7 @@ def export_ssp(path: str | Path, spec: LoopSpec, fmus: dict[str, Path] | None = 
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
         tmp = Path(tmp)
         staged: dict[str, Path] = {}
-        for comp, model in COMPONENTS.items():
+        for comp, model in components(spec).items():
             src = fmus.get(model) or build_fmu(model, tmp / "build")
             dst = tmp / "resources" / f"{model}.fmu"
             dst.parent.mkdir(parents=True, exist_ok=True)

@@ -10,8 +10,8 @@ from pathlib import Path
 from fmpy import read_model_description
 
 from cosim.defaults import RUN_DEFAULTS
-from cosim.engine.controllers import CONTROLLER_PRESETS
-from cosim.engine.point import PLANT_PREFIX
+from cosim.engine.controllers import CONTROLLER_PRESETS, design_settings, fmu_of
+from cosim.engine.point import PLANT_PREFIX, point_fmus
 from cosim.errors import ConfigurationError
 from cosim.metrics import METRIC_NAMES
 from cosim.roads import NAMED_ROADS, make_road
@@ -121,32 +121,59 @@ def _road_coverage_problems(spec: SweepSpec) -> list[str]:
     return problems
 
 
+def sweep_controllers(spec: SweepSpec) -> list[str]:
+    """The controllers the runs of ``spec`` use (valid names only), in order."""
+    names = _distinct(spec, "controller") if "controller" in spec.keys else [
+        RUN_DEFAULTS["controller"]]
+    return [n for n in names if n in CONTROLLER_PRESETS]
+
+
+def required_fmus(spec: SweepSpec) -> tuple[str, ...]:
+    """The FMUs the runs of ``spec`` load (each worker receives these)."""
+    return tuple(dict.fromkeys(m for c in sweep_controllers(spec) for m in point_fmus(c)))
+
+
 def check_fmu_parameters(spec: SweepSpec, fmus: dict[str, str | Path]) -> None:
-    """Check FMU parameter names and value types against the FMUs' model descriptions."""
+    """Check FMU parameter names and value types against the FMUs' model descriptions.
+
+    A ``plant.NAME`` key must be a plant parameter; any other key goes to every run's
+    controller (but passive), so it must be a parameter of the FMU of each controller of
+    the sweep, or a design setting of it (the LQR weights ``lqr_*``).
+    """
     problems: list[str] = []
     descriptions = {}
+    controllers = [c for c in sweep_controllers(spec) if fmu_of(c) is not None]
     for key in spec.keys:
         if key in RUN_DEFAULTS:
             continue
-        fmu, name = (("QuarterCarPlant", key[len(PLANT_PREFIX):]) if key.startswith(PLANT_PREFIX)
-                     else ("SuspensionController", key))
-        if fmu not in descriptions:
-            md = read_model_description(str(fmus[fmu]))
-            descriptions[fmu] = {v.name: v for v in md.modelVariables}
-        variable = descriptions[fmu].get(name)
-        if variable is None or variable.causality != "parameter":
-            known = sorted(n for n, v in descriptions[fmu].items() if v.causality == "parameter")
-            prefix = PLANT_PREFIX if fmu == "QuarterCarPlant" else ""
-            problems.append(f"{key!r} is neither a run setting ({', '.join(RUN_DEFAULTS)}) nor a "
-                            f"parameter of the {fmu} FMU ({', '.join(prefix + n for n in known)}).")
-            continue
-        for value in _distinct(spec, key):
-            ok = {"Real": is_number(value),
-                  "Integer": isinstance(value, int) and not isinstance(value, bool),
-                  "Boolean": isinstance(value, bool),
-                  "String": isinstance(value, str)}.get(variable.type, True)
-            if not ok:
-                problems.append(f"The {fmu} parameter {name} is of type {variable.type}; the value "
-                                f"{value!r} is not.")
+        if key.startswith(PLANT_PREFIX):
+            targets = [("QuarterCarPlant", key[len(PLANT_PREFIX):], "")]
+        else:
+            targets = [(fmu_of(c), key, f" (controller {c})") for c in controllers
+                       if key not in design_settings(c)]
+            designed = any(key in design_settings(c) for c in controllers)
+            problems += [f"The design setting {key} is a number; the value {value!r} is not."
+                         for value in _distinct(spec, key) if designed and not is_number(value)]
+        for fmu, name, which in dict.fromkeys(targets):
+            if fmu not in descriptions:
+                md = read_model_description(str(fmus[fmu]))
+                descriptions[fmu] = {v.name: v for v in md.modelVariables}
+            variable = descriptions[fmu].get(name)
+            if variable is None or variable.causality != "parameter":
+                known = sorted(n for n, v in descriptions[fmu].items()
+                               if v.causality == "parameter")
+                prefix = PLANT_PREFIX if fmu == "QuarterCarPlant" else ""
+                problems.append(f"{key!r} is neither a run setting ({', '.join(RUN_DEFAULTS)}) "
+                                f"nor a parameter of the {fmu} FMU{which} "
+                                f"({', '.join(prefix + n for n in known)}).")
+                continue
+            for value in _distinct(spec, key):
+                ok = {"Real": is_number(value),
+                      "Integer": isinstance(value, int) and not isinstance(value, bool),
+                      "Boolean": isinstance(value, bool),
+                      "String": isinstance(value, str)}.get(variable.type, True)
+                if not ok:
+                    problems.append(f"The {fmu} parameter {name} is of type {variable.type}; "
+                                    f"the value {value!r} is not.")
     if problems:
         raise SweepSpecError(problems, spec.source)

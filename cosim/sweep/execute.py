@@ -9,8 +9,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from cosim.engine.point import POINT_FMUS, run_point
-from cosim.sweep.checks import check_fmu_parameters, validate
+from cosim.engine.point import run_point
+from cosim.sweep.checks import check_fmu_parameters, required_fmus, validate
 from cosim.sweep.cluster import run_on_dask
 from cosim.sweep.spec import SweepRun, SweepSpec, expand
 
@@ -80,8 +80,9 @@ def run_sweep(spec: SweepSpec, fmus: dict[str, str | Path], *, scheduler: str | 
     spec : SweepSpec
         The sweep.
     fmus : dict
-        ``{"QuarterCarPlant": path, "SuspensionController": path}`` on this machine;
-        their bytes are sent once to every worker.
+        ``{model identifier: path}`` of the FMUs on this machine (the plant and the
+        controller FMUs); the bytes of those the sweep's controllers need are sent once
+        to every worker.
     scheduler : str, optional
         Address of a running Dask scheduler (``tcp://host:8786``); by default a local
         cluster of ``workers`` processes with one thread each is started.
@@ -103,7 +104,7 @@ def run_sweep(spec: SweepSpec, fmus: dict[str, str | Path], *, scheduler: str | 
     logger.info("sweep of %d runs", len(runs))
     started = time.perf_counter()
     records, n_workers, interrupted, run_s = run_on_dask(
-        execute_run, runs, fmus, POINT_FMUS, scheduler=scheduler, workers=workers,
+        execute_run, runs, fmus, required_fmus(spec), scheduler=scheduler, workers=workers,
         progress=progress, worker_log_level=worker_log_level)
     return SweepResult(spec, runs, records, time.perf_counter() - started, run_s, n_workers,
                        interrupted)
