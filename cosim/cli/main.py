@@ -30,6 +30,7 @@ SUBCOMMANDS = {
     "host-env": ("host_env", "print what a non-Python FMI host needs to run an FMU here"),
     "crosscheck": ("crosscheck", "write FMI cross-check artefacts (_in.csv, _ref.csv, "
                                  "_ref.opt)"),
+    "frequency-response": ("frequency_response", "measure the transmissibility through the FMUs"),
 }
 
 
