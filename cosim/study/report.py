@@ -161,6 +161,7 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
         hi_s = f", unstable at {hi * 1e3:.4g} ms" if hi is not None else " (no unstable delay found)"
         lines.append(f"- {name}: stable up to {lo_s}{hi_s}.")
     lines += ["", _img(paths, "robustness", "delay robustness"), ""]
+    lines += summary.get("baselines", {}).get("markdown", [])  # cosim.study.baselines
     lines += ["## Persistent excitation", "",
               "λ_min(H) (Remark 5) of the paper's FLS set-up and of an additional set-up, "
               f"**{pe_label}**:", "",

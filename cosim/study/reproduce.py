@@ -11,7 +11,9 @@ delay = the actual one):
   bisection to the largest delay at which the loop stays stable;
 * persistent excitation: lambda_min(H) of every run, and an additional,
   clearly labelled FLS set-up that is persistently exciting (8 rules on
-  inputs scaled to unit closed-loop standard deviation), run with ft and emod.
+  inputs scaled to unit closed-loop standard deviation), run with ft and emod;
+* the baselines (skyhook, groundhook, hybrid, lqr, lqr-nopredict) on both roads at
+  tau = 40 ms, a table next to passive and ft (:mod:`cosim.study.baselines`).
 
 Outputs in ``--out``: ``figures/*.png``, ``metrics.csv``, ``metrics.md``,
 ``report.md`` (claim by claim, with the numbers) and ``reproduce.json``.
@@ -33,6 +35,7 @@ from cosim.defaults import DELAY, Z_MAX
 from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
 from cosim.study import figures
+from cosim.study.baselines import baseline_runs, baseline_section
 from cosim.study.keys import robust_key, robust_prefix, run_key
 from cosim.study.report import cell, claims, write_report
 from cosim.study.runner import StudyRun, execute_all
@@ -158,7 +161,7 @@ def _row(key, outcome) -> dict:
                  "actuator_force_rms", "actuator_force_peak", "settling_time", "diverged",
                  "diverged_time"):
         row[name] = m[name]
-    if outcome.point.controller != "passive":
+    if "lambda_min_H" in outcome.signals:  # the paper's controller
         row.update(_pe_summary(outcome))
     return row
 
@@ -185,8 +188,9 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
     (out / "figures").mkdir(parents=True, exist_ok=True)
     start = _time.perf_counter()
     fmus = build_all(Path(fmu_dir) if fmu_dir else out / "fmus")
-    outcomes = execute_all(paper_runs(settings), fmus, settings.workers, progress,
-                           "reproduce")
+    # -- the baselines' runs (cosim.study.baselines) join the paper's ----------------------
+    runs = paper_runs(settings) + baseline_runs(settings, ROADS)
+    outcomes = execute_all(runs, fmus, settings.workers, progress, "reproduce")
     brackets = largest_stable_delays(outcomes, settings, fmus, progress)
 
     rows = [_row(k, outcomes[k]) for k in sorted(outcomes)]
@@ -237,6 +241,7 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
         "metrics": {r["run"]: json_ready(r) for r in rows},
     }
     summary["claims"] = claims(outcomes, summary)
+    summary["baselines"] = baseline_section(outcomes, ROADS)  # the baselines' table
     (out / "reproduce.json").write_text(json.dumps(json_ready(summary), indent=2) + "\n")
     write_report(out, summary, paths, rows, PE_SETUP_LABEL)
     return summary

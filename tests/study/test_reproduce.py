@@ -59,3 +59,18 @@ def test_report_states_every_claim_with_a_computed_verdict(reproduction):
     limits = summary["largest_stable_delay"]
     assert limits["ft"]["stable_up_to"] >= 0.04
     assert limits["nocomp"]["unstable_at"] <= 0.04
+
+
+def test_the_baselines_table_is_in_the_report(reproduction):
+    out, _ = reproduction
+    summary = json.loads((out / "reproduce.json").read_text())
+    table = summary["baselines"]
+    expected = [(road, c) for road in ("a", "b") for c in (
+        "passive", "ft", "skyhook", "groundhook", "hybrid", "lqr", "lqr-nopredict")]
+    assert [(r["road"], r["controller"]) for r in table["rows"]] == expected
+    for road in ("a", "b"):
+        assert summary["metrics"][f"{road}/lqr"]["body_acceleration_wk_rms"] > 0
+    report = (out / "report.md").read_text()
+    assert "## Baselines (not in the paper)" in report
+    assert "| a | lqr-nopredict |" in report and "The predictor changes the LQR's a_w" in report
+    assert len(table["statements"]) == 2
