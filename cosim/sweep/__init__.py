@@ -47,8 +47,11 @@ Specification format
   ``delay`` [s], ``speed`` [m/s], ``seed`` (of the random roads),
   ``stop_time`` [s] and ``step`` [s];
 * ``plant.NAME``: the parameter ``NAME`` of the ``QuarterCarPlant`` FMU;
-* any other name: a parameter of the ``SuspensionController`` FMU (``Gamma``,
-  ``L``, ``k_s``, ``law``, ...).
+* any other name: a parameter of the controller's FMU -- the ``SuspensionController``
+  (``Gamma``, ``L``, ``k_s``, ``law``, ...) or, for the baselines, the
+  ``BaselineController`` (``c_sky``, ``U_max``, ...) -- or an LQR weight (``lqr_q_stroke``
+  ...) of ``lqr`` and ``lqr-nopredict``; it must fit every controller of the sweep but
+  passive.
 
 A key appears in one section only. Settings not given take the defaults of
 ``cosim run``: road ``bump``, controller ``ft``, delay 0.04 s, speed 12.5 m/s,
