@@ -36,6 +36,9 @@ Every FMU runs with its default parameters, so an importer needs no settings.
   reference: the controller core (:class:`fmu_controller.core.AdaptiveSuspensionController`)
   driven directly in Python with the same inputs -- the output at t_k+1 is the
   result of the step from t_k, whose inputs are the row t_k.
+* BaselineController: inputs are the plant's x1, x2, x3, x4 and tire force of that run;
+  reference: the baseline core (:class:`fmu_baseline.core.BaselineCore`, its defaults: LQR
+  with the state predictor) driven directly with the same inputs, row by row as above.
 * RoadPlayer: no inputs; reference: :class:`fmu_road.road_profile.RoadProfile`.
 * InputDelay: input is the controller's command U(t_k); reference:
   :class:`fmu_common.delay_line.DelayLine` with delay tau - h.
@@ -55,6 +58,9 @@ from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
 from cosim.roads import BumpRoad
+from fmu_baseline.baseline_controller_slave import BaselineController
+from fmu_baseline.core import BaselineCore
+from fmu_baseline.parameters import BaselineParameters
 from fmu_common.delay_line import DelayLine
 from fmu_controller.core import AdaptiveSuspensionController
 from fmu_controller.parameters import ControllerParameters
@@ -74,6 +80,8 @@ CONTROLLER_OUTPUTS = ("actuator_force", "actuator_force_rate", "S", "r", "e_u",
                       "regression_target", "W_norm", "O_norm")
 PLANT_INPUTS = ("actuator_force", "road_height", "road_velocity")
 SENSORS = ("body_displacement", "body_velocity", "body_acceleration")
+BASELINE_INPUTS = tuple(v.name for v in BaselineController.VARIABLES if v.causality == "input")
+BASELINE_OUTPUTS = tuple(v.name for v in BaselineController.VARIABLES if v.causality == "output")
 
 
 def write_csv(path: Path, time, columns: dict) -> Path:
@@ -124,6 +132,19 @@ def controller_reference(time, sensors: dict, coupling_delay_steps: int = 1) -> 
                             ("O_norm", core.O_norm)):
             out[name][k + 1] = value
     return out
+
+
+def baseline_reference(time, inputs: dict) -> dict:
+    """The BaselineController FMU's outputs at ``time``, from its core at the defaults
+    driven directly (row 0: after initialisation, all 0; row k+1: after the step from
+    ``time[k]`` with the inputs of row k)."""
+    core = BaselineCore(BaselineParameters(), step_size=STEP, start_time=float(time[0]))
+    out = np.zeros((len(time), len(BASELINE_OUTPUTS)))
+    x = np.column_stack([inputs[n] for n in BASELINE_INPUTS])
+    for k in range(len(time) - 1):
+        core.step(*x[k], STEP)
+        out[k + 1] = core.diagnostics()
+    return dict(zip(BASELINE_OUTPUTS, out.T))
 
 
 def plant_reference(inputs: dict) -> dict:
@@ -179,6 +200,12 @@ def write_crosscheck(out_dir: str | Path, fmus: dict[str, Path] | None = None) -
         sensors = {k: s[k] for k in SENSORS}
         write_csv(d / "SuspensionController_in.csv", t, sensors)
         write_csv(d / "SuspensionController_ref.csv", t, controller_reference(t, sensors))
+
+        # baseline controller: the plant's state and tire force in, the core's outputs out
+        d = folder("BaselineController")
+        state = {k: s[k] for k in BASELINE_INPUTS}
+        write_csv(d / "BaselineController_in.csv", t, state)
+        write_csv(d / "BaselineController_ref.csv", t, baseline_reference(t, state))
 
         # road player: no inputs
         d = folder("RoadPlayer")

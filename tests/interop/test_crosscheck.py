@@ -26,7 +26,7 @@ def artefacts(fmus, tmp_path_factory):
 
 def test_files_follow_the_cross_check_rules(artefacts, tmp_path):
     assert set(artefacts) == {"QuarterCarPlant", "SuspensionController", "RoadPlayer",
-                              "InputDelay"}
+                              "InputDelay", "BaselineController"}
     for model, folder in artefacts.items():
         # fmpy's vendor-repository validator reads FMI version/type/platform from the path
         vendor = tmp_path / "fmus" / "2.0" / "cs" / "linux64" / "ft-suspension-cosim" / "0.1.0"
