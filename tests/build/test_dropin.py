@@ -45,7 +45,8 @@ HOST = SUPPORT / "dropin_host.py"
 #: every FMU of that build is 1.5 times what build A gives.
 VARIANT_FROM = "        return getter()\n"
 VARIANT_TO = "        return [1.5 * v for v in getter()]\n"
-PACKAGES = ("fmu_common", "fmu_controller", "fmu_plant", "fmu_road", "fmu_delay")
+PACKAGES = ("fmu_common", "fmu_controller", "fmu_plant", "fmu_road", "fmu_delay",
+            "fmu_baseline")
 
 
 def fresh_env(tmp: Path) -> dict:
@@ -297,6 +298,7 @@ def test_every_fmu_runs_to_its_stop_time_under_fmpy_api_defaults(fmus, model, tm
     ("QuarterCarPlant", "m_s", "-600", "m_s = -600.0"),
     ("InputDelay", "delay", "-0.01", "delay = -0.01"),
     ("RoadPlayer", "length", "0", "length = 0.0 is out of range"),
+    ("BaselineController", "alpha", "2", "alpha = 2.0 is out of range"),
 ])
 def test_a_refused_parameter_fails_the_fmpy_cli_with_the_reason(fmus, model, name, value,
                                                                  fragment, tmp_path):
