@@ -3,10 +3,10 @@
 
 Timing, as for the ``SuspensionController``: a ``doStep`` from t_k to t_k+1 uses the
 inputs set for it (the plant's x1, x2, x3, x4 and tire force at t_k) and leaves
-``actuator_force`` = U(t_k+1), the command for the next step; the diagnostic outputs belong to the step just taken. No
-output depends on the inputs set after the step (no direct feedthrough). The predictor's
-matrices are built at the first ``doStep`` for its step size; a later step of another
-size is refused (``fmi2Fatal``).
+``actuator_force`` = U(t_k+1), the command for the next step; the diagnostic outputs
+belong to the step just taken. No output depends on the inputs set after the step (no
+direct feedthrough). The predictor's matrices are built at the first ``doStep`` for its
+step size; a later step of another size is refused (``fmi2Fatal``).
 """
 
 from __future__ import annotations

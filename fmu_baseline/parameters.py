@@ -13,8 +13,8 @@ Default gains, and how they were chosen (``fmu_baseline/README.md`` has the reas
   two springs (body held);
 * ``alpha`` = 0.5, the even blend of the hybrid law;
 * ``k_stroke`` ... ``k_wheel_velocity``: the LQR gain that
-  :func:`cosim.engine.lqr.design_lqr` computes with ``control.lqr`` for the nominal model below and the weights of :mod:`cosim.engine.lqr`
-  (tested to agree);
+  :func:`cosim.engine.lqr.design_lqr` computes with ``control.lqr`` for the nominal model
+  below and the weights of :mod:`cosim.engine.lqr` (tested to agree);
 * the nominal model is the paper's quarter car (section IV), linearised about the static
   equilibrium (the cubic spring term has zero slope there).
 """

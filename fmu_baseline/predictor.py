@@ -2,9 +2,10 @@ r"""State prediction over the input delay: the classical delay compensation.
 
 The command :math:`U_{k+1}` the controller computes from the state :math:`\xi(t_k)`
 measured at :math:`t_k` (:mod:`fmu_baseline.model`) leaves the FMU at :math:`t_{k+1}` (no
-direct feedthrough) and reaches the plant :math:`\tau` later. With :math:`\tau = (n + f) h` (whole steps :math:`n`, fraction
-:math:`0 \le f < 1`, :func:`fmu_common.delay_line.split_delay`) the plant receives over
-the step :math:`[t_j, t_{j+1})` the held force of the master's delay line
+direct feedthrough) and reaches the plant :math:`\tau` later. With
+:math:`\tau = (n + f) h` (whole steps :math:`n`, fraction :math:`0 \le f < 1`,
+:func:`fmu_common.delay_line.split_delay`) the plant receives over the step
+:math:`[t_j, t_{j+1})` the held force of the master's delay line
 
 .. math::  D_j = (1 - f)\, U_{j-n} + f\, U_{j-n-1}, \qquad U_j = 0 \text{ for } j \le 0,
 

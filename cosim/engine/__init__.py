@@ -12,7 +12,8 @@ module             what it holds
 ``fmu_instance``   one FMU instance through fmpy, raw FMI calls for the loop
 ``delay``          the input-delay buffer between controller and plant
 ``recorder``       rows in memory or streamed to CSV; ``results``: the result object
-``controllers``    the controllers by name (passive, ft, emod, ...)
+``controllers``    the controllers by name (passive, ft, emod, ..., the baselines)
+``lqr``            the baseline LQR gain, designed with python-control
 ``plain_loop``     the same loop on the cores, without FMI (the reference)
 ``point``          :class:`RunPoint`: one run from named settings
 =================  ==================================================================
