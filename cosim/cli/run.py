@@ -22,11 +22,11 @@ from cosim import defaults, provenance
 from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_experiment_options,
                               add_output_options, fmu_paths, subcommand_parser)
 from cosim.cli.settings import parse_settings
-from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, controller_fmu_name
+from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, fmu_of
 from cosim.engine.envelope import Envelope, stride_for
 from cosim.engine.outputs import FILE_NAMES, open_outputs
 from cosim.engine.parameters import parameter_defaults
-from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, POINT_FMUS, RunPoint, run_point
+from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, RunPoint, point_fmus, run_point
 from cosim.engine.results import json_ready
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.roads import make_road, shipped_road_file
@@ -57,11 +57,13 @@ def add_parser(subparsers):
     p = subcommand_parser(subparsers, "run", HELP, DESCRIPTION, EXAMPLES)
     p.add_argument("--controller", default=None, choices=tuple(CONTROLLER_PRESETS),
                    help="passive (U = 0), ft (the paper's finite-time law), emod, sigma, "
-                        "gradient, frozen, nocomp (ft without delay compensation) "
-                        f"(default: {defaults.CONTROLLER})")
+                        "gradient, frozen, nocomp (ft without delay compensation); the "
+                        "baselines skyhook, groundhook, hybrid, lqr (with a state predictor over "
+                        f"the delay), lqr-nopredict (default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="an FMU parameter: a controller parameter (--set Gamma=80) or, with "
-                        "plant., a plant parameter (--set plant.x1_0=0) (repeatable)")
+                   help="a controller parameter (--set Gamma=80, --set c_sky=3000), an LQR "
+                        "weight (--set lqr_q_stroke=100) or, with plant., a plant parameter "
+                        "(--set plant.x1_0=0) (repeatable)")
     add_experiment_options(p, stop_time_default=None, detect=True)
     p.add_argument("--record-weights", action="store_true", default=None,
                    help="record the 64 FLS weights W_hat[i] too (default: only their norm "
@@ -80,7 +82,7 @@ def _recorded(path: str | None) -> tuple[dict, dict]:
     try:
         record = json.loads(Path(path).read_text())
         options = {k: v["value"] for k, v in record["settings"].items()}
-        fmus = {"plant": PLANT_FMU, "controller": controller_fmu_name(options["controller"])}
+        fmus = {"plant": PLANT_FMU, "controller": fmu_of(options["controller"])}
         parameters = {group: {k: v["value"] for k, v in values.items()
                               if _repeat(fmus[group], k, v)}
                       for group, values in record["parameters"].items()}
@@ -95,7 +97,7 @@ def _repeat(fmu: str, name: str, recorded: dict) -> bool:
     was set, and a default only where today's default differs from it. Values that follow
     an option (``tau_nominal`` the delay, a controller's own values) follow it again, so
     that an option given beside ``--from`` still acts."""
-    if recorded["source"] in ("delay", "controller"):
+    if recorded["source"] in ("delay", "controller", "lqr design"):
         return False
     if recorded["source"] != "default":
         return True
@@ -192,7 +194,7 @@ def cmd_run(args) -> int:
     if problems:
         raise SettingsError(list(dict.fromkeys(problems)), "The run's settings")
     started, wall = datetime.now(timezone.utc), time.perf_counter()
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    fmus = fmu_paths(args.fmu_dir, out, point_fmus(point.controller))
     experiment = point.experiment()
     record = {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
               "parameters": point.effective_parameters(setting_sources),

@@ -17,9 +17,8 @@ from pathlib import Path
 from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, fmu_paths, positive_int,
                               subcommand_parser)
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
-from cosim.engine.point import POINT_FMUS
 from cosim.engine.results import json_ready
-from cosim.sweep.checks import validate
+from cosim.sweep.checks import required_fmus, validate
 from cosim.sweep.execute import run_sweep
 from cosim.sweep.plot import plot_sweep
 from cosim.sweep.spec import SweepSpec, SweepSpecError, expand, load_spec, with_overrides
@@ -126,7 +125,7 @@ def cmd_sweep(args) -> int:
         for run in runs:
             print(f"  {run.index}: " + ", ".join(f"{k}={v}" for k, v in run.settings))
         return EXIT_OK
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    fmus = fmu_paths(args.fmu_dir, out, required_fmus(spec))
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter; failed runs are in the table
         logging.getLogger("distributed").setLevel(logging.ERROR)

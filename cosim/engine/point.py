@@ -12,21 +12,29 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from cosim import defaults
-from cosim.engine.controllers import (CONTROLLER_PRESETS, controller_fmu_name, make_controller,
-                                      preset_conflicts)
+from cosim.engine.controllers import (CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS,
+                                      controller_parameters, design_settings, fmu_of,
+                                      make_controller, preset_conflicts, scalar_diagnostics)
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
 from cosim.engine.parameters import check_parameters, parameter_defaults
 from cosim.engine.results import SimulationResult
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.roads import make_road
+from fmu_baseline.parameters import GAIN_NAMES
 
 #: Prefix of a setting that names a plant FMU parameter (``plant.x1_0``).
 PLANT_PREFIX = "plant."
 #: The plant's FMU.
 PLANT_FMU = "QuarterCarPlant"
-#: The FMUs a run point loads.
-POINT_FMUS = (PLANT_FMU, "SuspensionController")
+#: The FMUs run points load: the plant and the controller FMUs (each point one of them).
+POINT_FMUS = (PLANT_FMU, "SuspensionController", "BaselineController")
+
+
+def point_fmus(controller: str) -> tuple[str, ...]:
+    """The FMUs a run with the controller ``controller`` loads."""
+    model = fmu_of(controller)
+    return (PLANT_FMU,) if model is None else (PLANT_FMU, model)
 
 
 @dataclass(frozen=True)
@@ -62,7 +70,8 @@ class RunPoint:
         for key in ("delay", "speed", "stop_time", "step"):
             if key in values:
                 values[key] = float(values[key])
-        passive = controller_fmu_name(values.get("controller", defaults.CONTROLLER)) is None
+        passive = CONTROLLER_PRESETS.get(values.get("controller", defaults.CONTROLLER),
+                                         ()) is None
         return cls(**values,
                    parameters=() if passive else tuple(
                        (k, v) for k, v in settings.items()
@@ -86,21 +95,36 @@ class RunPoint:
             problems += self.experiment().problems()
         except ConfigurationError as exc:
             problems.append(str(exc))
+        return problems + self.controller_problems() + self.plant_problems()
+
+    def controller_problems(self) -> list[str]:
+        """The problems of the controller and its parameters (see :meth:`problems`)."""
         parameters = dict(self.parameters)
         if self.controller not in CONTROLLER_PRESETS:
-            problems.append(f"Unknown controller {self.controller!r}; use one of "
-                            f"{', '.join(CONTROLLER_PRESETS)}.")
-        elif controller_fmu_name(self.controller) is None:
-            if parameters:
-                problems.append(f"The {self.controller} controller has no parameters; got "
-                                f"{', '.join(sorted(parameters))}.")
-        else:
-            problems += preset_conflicts(self.controller, parameters)
-            problems += check_parameters(controller_fmu_name(self.controller), parameters,
-                                         "controller")[1]
-        problems += check_parameters(PLANT_FMU, dict(self.plant_parameters), "plant",
-                                     PLANT_PREFIX)[1]
+            return [f"Unknown controller {self.controller!r}; use one of "
+                    f"{', '.join(CONTROLLER_PRESETS)}."]
+        if fmu_of(self.controller) is None:
+            return [f"The {self.controller} controller has no parameters; got "
+                    f"{', '.join(sorted(parameters))}."] if parameters else []
+        design = design_settings(self.controller)  # the LQR weights: not FMU parameters
+        problems = preset_conflicts(self.controller, parameters)
+        problems += check_parameters(fmu_of(self.controller),
+                                     {k: v for k, v in parameters.items() if k not in design},
+                                     f"controller {self.controller}")[1]
+        problems += [f"{k} is a weight of the LQR design, a number; {v!r} is not."
+                     for k, v in parameters.items() if k in design
+                     and (isinstance(v, bool) or not isinstance(v, (int, float)))]
+        if design and not problems:
+            try:
+                controller_parameters(self.controller, self.delay, parameters)
+            except (ConfigurationError, ValueError, TypeError) as exc:
+                problems.append(f"{exc}")
         return problems
+
+    def plant_problems(self) -> list[str]:
+        """The problems of the plant parameters (see :meth:`problems`)."""
+        return check_parameters(PLANT_FMU, dict(self.plant_parameters), "plant",
+                                PLANT_PREFIX)[1]
 
     def check(self) -> None:
         """Raise :class:`~cosim.errors.SettingsError` listing every problem of the point."""
@@ -116,7 +140,7 @@ class RunPoint:
         sets), ``delay`` (``tau_nominal`` follows the run's delay) or, for the values of
         ``parameters`` and ``plant_parameters``, what ``setting_sources`` says
         (``{"controller": {name: source}, "plant": {...}}``, e.g. ``--set``), else
-        ``setting``."""
+        ``setting``; the LQR's gain is ``lqr design`` (designed for its weights)."""
         given = setting_sources or {}
 
         def settings(group, pairs):
@@ -124,14 +148,18 @@ class RunPoint:
                     for n, v in pairs}
 
         out = {}
-        fmu = controller_fmu_name(self.controller) if self.controller in CONTROLLER_PRESETS \
-            else None
+        fmu = fmu_of(self.controller) if self.controller in CONTROLLER_PRESETS else None
         if fmu is not None:
             values = {n: {"value": v, "source": "default"}
                       for n, v in parameter_defaults(fmu).items()}
             values["tau_nominal"] = {"value": self.delay, "source": "delay"}
             values.update({n: {"value": v, "source": "controller"}
                            for n, v in (CONTROLLER_PRESETS[self.controller] or {}).items()})
+            if design_settings(self.controller):
+                designed = controller_parameters(self.controller, self.delay,
+                                                 dict(self.parameters))
+                values.update({n: {"value": designed[n], "source": "lqr design"}
+                               for n in GAIN_NAMES})
             values.update(settings("controller", self.parameters))
             out["controller"] = values
         plant = {n: {"value": v, "source": "default"}
@@ -142,9 +170,17 @@ class RunPoint:
 
 
 def run_point(point: RunPoint, fmus: dict, **run_options) -> SimulationResult:
-    """Run ``point`` with the FMUs ``{"QuarterCarPlant": path, "SuspensionController":
-    path}``; ``run_options`` go to :func:`cosim.engine.master.run`."""
-    controller = make_controller(point.controller, fmus["SuspensionController"], point.delay,
-                                 dict(point.parameters))
+    """Run ``point`` with the FMUs ``{model identifier: path}`` (those of
+    :func:`point_fmus`); ``run_options`` go to :func:`cosim.engine.master.run`.
+
+    The passive controller takes no controller parameters: those of the point are
+    ignored for it (a sweep may combine a passive run with gains of the others).
+    ``controller_outputs = SCALAR_DIAGNOSTICS`` records the scalar diagnostics of the
+    point's controller, whichever it is (:func:`cosim.engine.controllers.scalar_diagnostics`).
+    """
+    parameters = dict(point.parameters) if point.controller != "passive" else None
+    controller = make_controller(point.controller, fmus, point.delay, parameters)
+    if run_options.get("controller_outputs") == SCALAR_DIAGNOSTICS and parameters is not None:
+        run_options["controller_outputs"] = scalar_diagnostics(point.controller)
     return run(fmus[PLANT_FMU], point.experiment(), controller=controller,
                plant_parameters=dict(point.plant_parameters), **run_options)

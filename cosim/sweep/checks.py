@@ -8,9 +8,8 @@ import math
 from pathlib import Path
 
 from cosim.defaults import RUN_DEFAULTS
-from cosim.engine.controllers import CONTROLLER_PRESETS, controller_fmu_name, preset_conflicts
-from cosim.engine.parameters import check_parameters
-from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, RunPoint
+from cosim.engine.controllers import CONTROLLER_PRESETS
+from cosim.engine.point import RunPoint, point_fmus
 from cosim.errors import ConfigurationError
 from cosim.metrics import METRIC_NAMES
 from cosim.roads import NAMED_ROADS, make_road
@@ -123,20 +122,34 @@ def _road_coverage_problems(spec: SweepSpec) -> list[str]:
 
 def _fmu_parameter_problems(spec: SweepSpec) -> list[str]:
     """FMU parameters of every run: names, types, ranges, contradictions with the
-    controller, and the FMUs' own checks (:meth:`cosim.engine.point.RunPoint.problems`),
-    each distinct combination once."""
-    problems, seen = [], set()
+    controller, the LQR's design settings, and the FMUs' own checks
+    (:meth:`cosim.engine.point.RunPoint.controller_problems` and ``plant_problems``), each
+    distinct combination once."""
+    # A problem that several controllers of one FMU share is said once, naming them all.
+    problems: dict[str, list[str]] = {}
+    seen = set()
     for settings in spec.points():
         point = RunPoint.from_settings(settings)
-        controller = (point.controller, point.parameters)
-        if controller not in seen and point.controller in CONTROLLER_PRESETS:
-            seen.add(controller)
-            fmu = controller_fmu_name(point.controller)
-            if fmu is not None:
-                problems += preset_conflicts(point.controller, dict(point.parameters))
-                problems += check_parameters(fmu, dict(point.parameters), "controller")[1]
+        name = point.controller
+        if (name, point.parameters) not in seen and name in CONTROLLER_PRESETS:
+            seen.add((name, point.parameters))
+            for problem in point.controller_problems():
+                template = problem.replace(f"controller {name}", "controller \0")
+                problems.setdefault(template, []).append(name)
         if ("plant", point.plant_parameters) not in seen:
             seen.add(("plant", point.plant_parameters))
-            problems += check_parameters(PLANT_FMU, dict(point.plant_parameters), "plant",
-                                         PLANT_PREFIX)[1]
-    return list(dict.fromkeys(problems))
+            for problem in point.plant_problems():
+                problems.setdefault(problem, [])
+    return [t.replace("\0", ", ".join(dict.fromkeys(names))) for t, names in problems.items()]
+
+
+def sweep_controllers(spec: SweepSpec) -> list[str]:
+    """The controllers the runs of ``spec`` use (valid names only), in order."""
+    names = _distinct(spec, "controller") if "controller" in spec.keys else [
+        RUN_DEFAULTS["controller"]]
+    return [n for n in names if n in CONTROLLER_PRESETS]
+
+
+def required_fmus(spec: SweepSpec) -> tuple[str, ...]:
+    """The FMUs the runs of ``spec`` load (each worker receives these)."""
+    return tuple(dict.fromkeys(m for c in sweep_controllers(spec) for m in point_fmus(c)))

@@ -62,8 +62,8 @@ def test_every_settings_problem_is_listed_at_once_and_nothing_is_written(tmp_pat
     assert "Gamma is a number (Real); 'abc' is not." in err
     assert "kappa = -1 s is out of range: it must be >= 0 s." in err
     assert "delay_compensation is true or false (Boolean); 2 is not." in err
-    assert "gamma is not a parameter of the controller (SuspensionController); did you mean " \
-           "Gamma?" in err
+    assert "gamma is not a parameter of the controller ft (SuspensionController); did you " \
+           "mean Gamma?" in err
     assert "plant.x1_O is not a parameter of the plant (QuarterCarPlant); did you mean " \
            "plant.x1_0?" in err
     assert "plant.m_s = -5 kg is out of range: it must be >= 0 kg." in err

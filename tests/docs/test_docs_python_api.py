@@ -25,7 +25,8 @@ def test_the_python_api_page_runs_and_says_what_it_does(tmp_path):
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
-    assert "['InputDelay', 'QuarterCarPlant', 'RoadPlayer', 'SuspensionController']" in out
+    assert "['BaselineController', 'InputDelay', 'QuarterCarPlant', 'RoadPlayer', " \
+           "'SuspensionController']" in out
     assert "ISO 8608 class C (seed 1) | 10000 steps" in out
     assert "True completed" in out
     assert "10001 rows; (10001,) m/s2" in out

@@ -225,7 +225,8 @@ def test_fmu_parameters_are_checked_before_any_fmu_is_built():
         validate(spec)
     text = str(info.value)
     assert len(info.value.problems) == 6, info.value.problems
-    assert "Gamm is not a parameter of the controller" in text and "did you mean Gamma" in text
+    assert "Gamm is not a parameter of the controller ft, emod (SuspensionController); did " \
+           "you mean Gamma?" in text
     assert "plant.k_x is not a parameter of the plant" in text and "plant.k_s" in text
     assert "k_s is a number (Real); 'soft' is not." in text
     assert "Gamma = -1.0 1/s2 is out of range" in text
