@@ -22,11 +22,33 @@ name                               unit    meaning
 ``actuator_force_peak``            N       max |U|
 ``settling_time``                  s       time after which |x1| stays within 2 % of |x1(0)|
                                            (null if it never does within the run, or x1(0) = 0)
+``suspension_stroke_growth_rate``  1/s     exponential growth rate of the envelope of the
+                                           stroke's oscillation over the run's second half
+                                           (below)
+``stable``                         bool    not diverged, and the growth rate at most 0.2 1/s
 ``diverged``, ``diverged_time``    –, s    the divergence guard stopped the run
 =================================  ======  ==================================================
 
 The ISO 2631-1 metrics need a sampling rate above 200 Hz (a step below
 5 ms); for a coarser step they are null.
+
+Growth rate and stability
+-------------------------
+A run that does not diverge within its stop time can still be unstable: an oscillation
+that grows slowly (at τ = 52.5 ms the paper's controller reaches |x1| = 0.36 m in 10 s
+without tripping the 1 m guard). The growth rate is the least-squares slope of the log of
+the peak |x1 − x3| per 0.5 s window over the second half of the run, the stroke
+high-passed first (2nd-order Butterworth, 0.5 Hz; peaks below 1 nm count as 1 nm, so that
+a response decayed to round-off reads as flat). The high-pass takes out the slow
+following of the road's long waves, which is not instability -- without it a soft
+controller that lets the body ride the road's elevation reads as growing -- and it leaves
+the rate of a growing oscillation as it is (a linear filter scales e^{σt} sin ωt by a
+constant). Measured on the reproduction's road b over 10 s, stationary responses of
+every controller give rates from −0.25 to +0.01 1/s, the slowly growing 52.5 ms case of
+the paper's controller +0.32 1/s and its diverging 55 ms case +0.57 1/s: a run is called
+``stable`` when it did not diverge and its rate is at most :data:`GROWTH_RATE_LIMIT` =
+0.2 1/s. A run shorter than four windows in its second half (4 s) has no rate (null), and
+then only the divergence guard decides.
 """
 
 from __future__ import annotations
@@ -34,7 +56,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.signal import sosfilt
+from scipy.signal import butter, sosfilt
 
 from cosim.defaults import Z_MAX
 from cosim.metrics import iso2631
@@ -45,6 +67,14 @@ __all__ = ["METRIC_NAMES", "METRIC_UNITS", "MetricsAccumulator", "Z_MAX", "compu
 SETTLING_FRACTION = 0.02
 #: Lowest sampling rate [Hz] at which the W_k filter is evaluated.
 MIN_WK_SAMPLING_RATE = 200.0
+#: Window [s] of the peaks the growth rate is fitted to, the fewest windows it needs in the
+#: run's second half, the floor [m] of a peak, the largest rate [1/s] called stable, and the
+#: corner [Hz] of the high-pass the stroke goes through first.
+GROWTH_WINDOW = 0.5
+GROWTH_MIN_WINDOWS = 4
+GROWTH_FLOOR = 1e-9
+GROWTH_RATE_LIMIT = 0.2
+GROWTH_HIGH_PASS = 0.5
 
 
 #: Every metric name compute_metrics and MetricsAccumulator.result return, in order.
@@ -52,8 +82,9 @@ METRIC_NAMES = (
     "body_displacement_rms", "body_displacement_peak", "body_acceleration_rms",
     "body_acceleration_peak", "body_acceleration_wk_rms", "vdv", "tire_load_ratio_peak",
     "tire_load_ratio_time_over_1", "suspension_stroke_peak", "suspension_stroke_limit",
-    "actuator_force_rms", "actuator_force_peak", "settling_time", "pr2_satisfied",
-    "pr3_satisfied", "diverged", "diverged_time", "success", "message", "end_time",
+    "actuator_force_rms", "actuator_force_peak", "settling_time",
+    "suspension_stroke_growth_rate", "pr2_satisfied", "pr3_satisfied", "stable", "diverged",
+    "diverged_time", "success", "message", "end_time",
 )
 
 #: The unit of every numeric metric (the table of the module docstring; "1" = ratio).
@@ -63,7 +94,8 @@ METRIC_UNITS = {
     "body_acceleration_wk_rms": "m/s2", "vdv": "m/s1.75", "tire_load_ratio_peak": "1",
     "tire_load_ratio_time_over_1": "1", "suspension_stroke_peak": "m",
     "suspension_stroke_limit": "m", "actuator_force_rms": "N", "actuator_force_peak": "N",
-    "settling_time": "s", "diverged_time": "s", "end_time": "s",
+    "settling_time": "s", "suspension_stroke_growth_rate": "1/s", "diverged_time": "s",
+    "end_time": "s",
 }
 
 
@@ -110,6 +142,50 @@ class _Settling:
         return math.nan if not self.band else self.candidate
 
 
+class _Growth:
+    """Streaming peaks of the high-passed |x| over windows of ``rows`` samples, and the
+    growth rate of the module docstring from them."""
+
+    def __init__(self, rows: int, fs: float):
+        self.rows = max(1, int(rows))
+        self._sos = butter(2, GROWTH_HIGH_PASS, "highpass", fs=fs, output="sos")
+        self._zi = np.zeros((self._sos.shape[0], 2))
+        self.times: list[float] = []  # the centre of every complete window
+        self.peaks: list[float] = []
+        self._peak, self._count, self._t0 = 0.0, 0, math.nan
+
+    def update(self, time: np.ndarray, x: np.ndarray) -> None:
+        if np.all(np.isfinite(x)):
+            x, self._zi = sosfilt(self._sos, x, zi=self._zi)
+        i = 0
+        while i < x.size:
+            if self._count == 0:
+                self._t0 = float(time[i])
+            take = min(self.rows - self._count, x.size - i)
+            part = np.abs(x[i:i + take])
+            # NaN or inf makes the window's peak inf: a run gone non-finite grows.
+            self._peak = max(self._peak, float(np.max(part)) if np.all(np.isfinite(part))
+                             else math.inf)
+            self._count += take
+            i += take
+            if self._count == self.rows:
+                self.times.append(0.5 * (self._t0 + float(time[i - 1])))
+                self.peaks.append(self._peak)
+                self._peak, self._count = 0.0, 0
+
+    def rate(self, start: float, end: float) -> float:
+        if not self.times:
+            return math.nan
+        t = np.array(self.times)
+        second = t >= start + 0.5 * (end - start)
+        if np.count_nonzero(second) < GROWTH_MIN_WINDOWS:
+            return math.nan
+        peaks = np.maximum(np.array(self.peaks)[second], GROWTH_FLOOR)
+        if not np.all(np.isfinite(peaks)):
+            return math.inf
+        return float(np.polyfit(t[second], np.log(peaks), 1)[0])
+
+
 class _Moments:
     """Streaming sum of squares, count and peak of a signal (finite samples only)."""
 
@@ -150,6 +226,8 @@ class MetricsAccumulator:
         self.z_max = z_max
         self.moments = {name: _Moments() for name in self._SIGNALS}
         self.settling = _Settling(SETTLING_FRACTION)
+        self.growth = _Growth(round(GROWTH_WINDOW / step), 1.0 / step)
+        self.start_time = None
         self.ratio_over_1 = 0
         self.ratio_count = 0
         self.fs = 1.0 / step
@@ -166,6 +244,9 @@ class MetricsAccumulator:
         for name, i in self.index.items():
             self.moments[name].update(chunk[:, i])
         self.settling.update(time, chunk[:, self.index["body_displacement"]])
+        self.growth.update(time, chunk[:, self.index["suspension_stroke"]])
+        if self.start_time is None and time.size:
+            self.start_time = float(time[0])
         ratio = chunk[:, self.index["tire_load_ratio"]]
         self.ratio_over_1 += int(np.count_nonzero(ratio >= 1.0))
         self.ratio_count += ratio.size
@@ -199,9 +280,15 @@ class MetricsAccumulator:
             "actuator_force_rms": m["actuator_force"].rms,
             "actuator_force_peak": m["actuator_force"].peak,
             "settling_time": self.settling.value(),
+            "suspension_stroke_growth_rate": (
+                self.growth.rate(self.start_time, self.end_time)
+                if self.end_time is not None else math.nan),
         }
         metrics["pr2_satisfied"] = bool(metrics["tire_load_ratio_peak"] < 1.0)
         metrics["pr3_satisfied"] = bool(metrics["suspension_stroke_peak"] < self.z_max)
+        rate = metrics["suspension_stroke_growth_rate"]
+        metrics["stable"] = bool(not diverged and success
+                                 and not (rate > GROWTH_RATE_LIMIT))  # NaN: the guard decides
         metrics.update(diverged=bool(diverged), diverged_time=diverged_time,
                        success=bool(success), message=message, end_time=self.end_time)
         return metrics

@@ -20,6 +20,11 @@ STYLE = {
     "sigma": dict(color="tab:green", lw=1.0, label="sigma-modification"),
     "gradient": dict(color="tab:purple", lw=1.0, label="gradient"),
     "nocomp": dict(color="tab:red", lw=1.2, label="finite-time, no compensation"),
+    "skyhook": dict(color="tab:brown", lw=1.0, ls="-.", label="skyhook"),
+    "groundhook": dict(color="tab:olive", lw=1.0, ls="-.", label="groundhook"),
+    "hybrid": dict(color="tab:pink", lw=1.0, ls="-.", label="hybrid"),
+    "lqr": dict(color="tab:cyan", lw=1.2, ls="-.", label="LQR with predictor"),
+    "lqr-nopredict": dict(color="tab:gray", lw=1.0, ls=":", label="LQR without predictor"),
 }
 
 
@@ -161,28 +166,36 @@ def compensation(outcomes: dict, road: str, label: str, path: Path) -> Path:
     return _finish_time_axes(fig, (a, b), path)
 
 
-def robustness(table: dict[str, list[tuple[float, float, bool]]], limits: dict[str, float],
-               path: Path) -> Path:
-    """Delay robustness: x1 RMS against tau, diverged runs marked."""
+def robustness(table: dict[str, list[tuple[float, float, float, bool]]],
+               limits: dict[str, float], rate_limit: float, path: Path) -> Path:
+    """Delay robustness: x1 RMS and the growth rate of the stroke's oscillation against tau,
+    per controller; unstable runs marked, the largest stable delay dotted."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6.4), sharex=True)
     for c, rows in table.items():
         rows = sorted(rows)
         tau = np.array([r[0] for r in rows]) * 1e3
         rms = np.array([r[1] for r in rows]) * 100
-        bad = np.array([r[2] for r in rows])
+        rate = np.array([r[2] for r in rows])
+        bad = np.array([r[3] for r in rows])
         style = STYLE[c]
-        ax.semilogy(tau[~bad], rms[~bad], "o-", color=style["color"], label=style["label"])
-        if bad.any():
-            ax.semilogy(tau[bad], rms[bad], "x", color=style["color"], ms=9,
-                        label=f"{style['label']}: diverged")
-        if np.isfinite(limits.get(c, np.nan)):
-            ax.axvline(limits[c] * 1e3, color=style["color"], ls=":", lw=1)
-    ax.set_xlabel("input delay τ (ms)")
-    ax.set_ylabel("body displacement RMS (cm)")
-    ax.set_title("Delay robustness (dotted: largest stable delay)")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+        for ax, y, log in ((top, rms, True), (bottom, np.clip(rate, -2.0, 2.0), False)):
+            plot = ax.semilogy if log else ax.plot
+            plot(tau[~bad], y[~bad], "o-", color=style["color"], ms=3, lw=1,
+                 label=style["label"] if ax is top else None)
+            if bad.any():
+                plot(tau[bad], y[bad], "x", color=style["color"], ms=8)
+            if np.isfinite(limits.get(c, np.nan)):
+                ax.axvline(limits[c] * 1e3, color=style["color"], ls=":", lw=1)
+    bottom.axhline(rate_limit, color="k", ls="--", lw=0.8, label=f"limit {rate_limit:g} 1/s")
+    bottom.set_xlabel("input delay τ (ms)")
+    top.set_ylabel("body displacement RMS (cm)")
+    bottom.set_ylabel("growth rate of the stroke's\noscillation (1/s), clipped to ±2")
+    top.set_title("Delay robustness (x: unstable; dotted: largest stable delay)")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3, which="both")
+    top.legend(fontsize=7, ncol=2)
+    bottom.legend(fontsize=7)
     return _save(fig, path)
 
 

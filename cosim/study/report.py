@@ -11,6 +11,7 @@ import math
 from pathlib import Path
 
 from cosim.defaults import Z_MAX
+from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
 from cosim.study.keys import run_key
 
 #: Relative difference below which two controllers are called indistinguishable.
@@ -125,6 +126,10 @@ def _img(paths, key, title):
     return f"![{title}](figures/{Path(paths[key]).name})\n"
 
 
+def _ms(delay) -> str:
+    return "–" if delay is None else f"{delay * 1e3:.4g} ms"
+
+
 def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_label: str) -> Path:
     m = summary["metrics"]
     lines = [
@@ -152,14 +157,23 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
               "regression with known weights in `tests/test_controller_adaptation.py`.", ""]
     rb = summary["largest_stable_delay"]
     lines += ["## Delay robustness (not in the paper)", "",
-              "Road b, nominal delay = actual delay, the loop counted stable when it does not "
-              "diverge (|x1| or stroke > 1 m) within the run:", ""]
+              "Road b, nominal delay = actual delay, each controller with its road-b "
+              "settings. A loop counts as stable when it does not diverge (|x1| or stroke "
+              "> 1 m) within the run **and** the envelope of its suspension stroke's "
+              "oscillation does not grow over the run's second half faster than "
+              f"{GROWTH_RATE_LIMIT:g} 1/s (the least-squares slope of ln peak |x1 − x3|, "
+              "high-passed at 0.5 Hz, per 0.5 s window; `cosim/metrics/accumulator.py` says "
+              "why this criterion and this limit). The last column is the margin divergence "
+              "alone would give.", "",
+              "| controller | stable up to | growth rate there (1/s) | unstable at | growth "
+              "rate there (1/s) | not diverged up to |", "|---|---|---|---|---|---|"]
+    grid_end = max(summary["settings"]["robust_grid"])
     for c, b in rb.items():
-        lo, hi = b["stable_up_to"], b["unstable_at"]
-        name = "compensated (ft)" if c == "ft" else "uncompensated (nocomp)"
-        lo_s = f"{lo * 1e3:.4g} ms" if lo is not None else "none of the delays tried"
-        hi_s = f", unstable at {hi * 1e3:.4g} ms" if hi is not None else " (no unstable delay found)"
-        lines.append(f"- {name}: stable up to {lo_s}{hi_s}.")
+        unstable = (_ms(b["unstable_at"]) if b["unstable_at"] is not None
+                    else f"none up to {_ms(grid_end)} (the grid's end)")
+        lines.append(f"| {c} | {_ms(b['stable_up_to'])} | {cell(b.get('growth_rate_stable'))} "
+                     f"| {unstable} | {cell(b.get('growth_rate_unstable'))} | "
+                     f"{_ms(b.get('not_diverged_up_to'))} |")
     lines += ["", _img(paths, "robustness", "delay robustness"), ""]
     lines += summary.get("baselines", {}).get("markdown", [])  # cosim.study.baselines
     lines += ["## Persistent excitation", "",

@@ -7,8 +7,10 @@ delay = the actual one):
   (Gamma = 80, L = 0.06), the paper's gains per road, tau = 40 ms:
   passive, ft, emod, sigma, gradient and nocomp (Figs 4-8, 10, the table);
 * nocomp on road b at tau = 10, 20, 30, 40 ms (Fig. 9);
-* delay robustness, road b: ft and nocomp on a grid of delays, refined by
-  bisection to the largest delay at which the loop stays stable;
+* delay robustness, road b: ft, nocomp and the baselines on a grid of delays, refined
+  by bisection to the largest delay at which the loop stays stable -- it does not
+  diverge and the stroke's oscillation does not grow over the run's second half
+  (``stable`` of :mod:`cosim.metrics.accumulator`);
 * persistent excitation: lambda_min(H) of every run, and an additional,
   clearly labelled FLS set-up that is persistently exciting (8 rules on
   inputs scaled to unit closed-loop standard deviation), run with ft and emod;
@@ -32,8 +34,10 @@ import numpy as np
 
 from cosim.build.fmus import build_all
 from cosim.defaults import DELAY, Z_MAX
+from cosim.engine.controllers import BASELINES, fmu_of
 from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
+from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
 from cosim.study import figures
 from cosim.study.baselines import baseline_runs, baseline_section
 from cosim.study.keys import robust_key, robust_prefix, run_key
@@ -47,6 +51,8 @@ ROADS = {
               L=0.06),
 }
 TABLE_CONTROLLERS = ("passive", "ft", "emod", "sigma", "gradient", "nocomp")
+#: The controllers of the delay-robustness study.
+ROBUST_CONTROLLERS = ("ft", "nocomp", *BASELINES)
 FIG9_DELAYS = (0.01, 0.02, 0.03, 0.04)
 #: The additional, persistently exciting FLS set-up (not the paper's).
 PE_SETUP = dict(fls_centres="-1,1", fls_width=1.0, fls_input_scaling="500,25,1")
@@ -69,7 +75,8 @@ class Settings:
 
 
 def _params(road: str, controller: str, extra: dict | None = None) -> tuple:
-    if controller == "passive":
+    """The paper's gains of ``road`` for its controller (the others take their defaults)."""
+    if fmu_of(controller) != "SuspensionController":
         return ()
     gains = {"Gamma": ROADS[road]["Gamma"], "L": ROADS[road]["L"]}
     return tuple(sorted({**gains, **(extra or {})}.items()))
@@ -92,7 +99,7 @@ def paper_runs(settings: Settings) -> list[StudyRun]:
     for tau in FIG9_DELAYS[:-1]:
         runs.append(_study_run(run_key("b", "nocomp", delay=tau), "b", "nocomp", settings,
                                delay=tau))
-    for c in ("ft", "nocomp"):
+    for c in ROBUST_CONTROLLERS:
         for tau in settings.robust_grid:
             runs.append(_study_run(robust_key(c, float(tau)), "b", c, settings,
                                    delay=float(tau)))
@@ -100,13 +107,13 @@ def paper_runs(settings: Settings) -> list[StudyRun]:
 
 
 def _stable(outcome) -> bool:
-    return not outcome.metrics["diverged"] and outcome.metrics["success"]
+    return outcome.metrics["stable"]
 
 
 def largest_stable_delays(outcomes, settings: Settings, fmus, progress: bool) -> dict:
     """Largest delay below which every grid delay is stable, refined by bisection."""
     brackets = {}
-    for c in ("ft", "nocomp"):
+    for c in ROBUST_CONTROLLERS:
         grid = sorted(settings.robust_grid)
         last_ok, first_bad = None, None
         for tau in grid:
@@ -130,6 +137,21 @@ def largest_stable_delays(outcomes, settings: Settings, fmus, progress: bool) ->
             c, delay = study_run.point.controller, study_run.point.delay
             brackets[c][0 if _stable(new[study_run.key]) else 1] = delay
     return brackets
+
+
+def _margin_evidence(outcomes, controller: str, bracket) -> dict:
+    """The growth rates at the bracket's ends, and the largest delay that divergence alone
+    (the earlier criterion) would have called stable."""
+    runs = {o.point.delay: o.metrics for k, o in outcomes.items()
+            if k.startswith(robust_prefix(controller))}
+
+    def rate(delay):
+        return runs[delay]["suspension_stroke_growth_rate"] if delay in runs else None
+
+    diverged = sorted(d for d in runs if runs[d]["diverged"])
+    first_diverged = diverged[0] if diverged else math.inf
+    return {"growth_rate_stable": rate(bracket[0]), "growth_rate_unstable": rate(bracket[1]),
+            "not_diverged_up_to": max((d for d in runs if d < first_diverged), default=None)}
 
 
 def _weight_convergence(outcome) -> dict:
@@ -158,8 +180,8 @@ def _row(key, outcome) -> dict:
     for name in ("body_displacement_rms", "body_displacement_peak", "body_acceleration_rms",
                  "body_acceleration_peak", "body_acceleration_wk_rms", "vdv",
                  "tire_load_ratio_peak", "tire_load_ratio_time_over_1", "suspension_stroke_peak",
-                 "actuator_force_rms", "actuator_force_peak", "settling_time", "diverged",
-                 "diverged_time"):
+                 "actuator_force_rms", "actuator_force_peak", "settling_time",
+                 "suspension_stroke_growth_rate", "stable", "diverged", "diverged_time"):
         row[name] = m[name]
     if "lambda_min_H" in outcome.signals:  # the paper's controller
         row.update(_pe_summary(outcome))
@@ -214,11 +236,13 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
                                f"Without delay compensation (e_u = 0), {labels['b']}"),
         "fig10": figures.compensation(outcomes, "b", labels["b"], fig / "fig10_compensation.png"),
     }
-    table = {c: [(o.point.delay, o.metrics["body_displacement_rms"], not _stable(o))
+    table = {c: [(o.point.delay, o.metrics["body_displacement_rms"],
+                  o.metrics["suspension_stroke_growth_rate"], not _stable(o))
                  for k, o in outcomes.items() if k.startswith(robust_prefix(c))]
-             for c in ("ft", "nocomp")}
+             for c in ROBUST_CONTROLLERS}
     limits = {c: (b[0] if b[0] is not None else math.nan) for c, b in brackets.items()}
-    paths["robustness"] = figures.robustness(table, limits, fig / "delay_robustness.png")
+    paths["robustness"] = figures.robustness(table, limits, GROWTH_RATE_LIMIT,
+                                             fig / "delay_robustness.png")
     paths["pe"] = figures.excitation(outcomes, [
         ("paper's FLS, ft, road b", run_key("b", "ft")),
         ("paper's FLS, emod, road b", run_key("b", "emod")),
@@ -235,7 +259,8 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
                      "bisection_rounds": settings.bisection_rounds},
         "runs": len(outcomes),
         "elapsed_s": elapsed,
-        "largest_stable_delay": {c: {"stable_up_to": b[0], "unstable_at": b[1]}
+        "largest_stable_delay": {c: {"stable_up_to": b[0], "unstable_at": b[1],
+                                     **_margin_evidence(outcomes, c, b)}
                                  for c, b in brackets.items()},
         "weight_convergence": convergence,
         "metrics": {r["run"]: json_ready(r) for r in rows},

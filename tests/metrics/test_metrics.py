@@ -76,12 +76,56 @@ def test_metric_units_are_those_of_the_documented_table():
     from cosim.metrics.accumulator import METRIC_NAMES, METRIC_UNITS, metric_label
 
     table = {}
-    for line in accumulator.__doc__.splitlines():
+    doc = accumulator.__doc__.splitlines()
+    rules = [i for i, line in enumerate(doc) if line.startswith("=====")]
+    for line in doc[rules[0]:rules[-1]]:  # the table, between its first and last rule
         if line.startswith("``") and line.count("``") == 2:
             name, rest = line[2:].split("``", 1)
             table[name] = rest.split()[0]
+    assert len(table) >= 17
     numeric = {n: u for n, u in table.items() if u not in ("bool",)}
     assert {n: METRIC_UNITS[n] for n in numeric} == numeric
     assert set(METRIC_UNITS) <= set(METRIC_NAMES)
     assert metric_label("vdv") == "vdv [m/s1.75]"
     assert metric_label("pr2_satisfied") == "pr2_satisfied"
+
+
+@pytest.mark.parametrize("signal,low,high,stable", [
+    (lambda t: 0.06 * np.exp(-0.5 * t) * np.cos(2 * np.pi * 1.2 * t), -0.55, -0.45, True),
+    (lambda t: 0.06 * np.exp(0.35 * t) * np.cos(2 * np.pi * 6.0 * t), 0.33, 0.37, False),
+    (lambda t: 0.01 * np.cos(2 * np.pi * 1.3 * t) * (1 + 0.2 * np.sin(2 * np.pi * 0.37 * t)),
+     -0.12, 0.12, True),
+    (lambda t: np.zeros_like(t), -1e-9, 1e-9, True),
+    (lambda t: 1e-300 * np.cos(2 * np.pi * t), -1e-9, 1e-9, True),  # round-off reads as flat
+])
+def test_growth_rate_of_the_displacement_envelope(signal, low, high, stable):
+    """The rate is the slope of ln(peak |stroke|), high-passed, per 0.5 s window over the
+    second half; the high-pass leaves the rate of an oscillation as it is."""
+    m = compute_metrics(_result(n=10001, suspension_stroke=signal))
+    assert low <= m["suspension_stroke_growth_rate"] <= high
+    assert m["stable"] is stable
+
+
+def test_following_the_road_slowly_is_not_growth():
+    """A slow drift of the stroke (0.01 t² m: the body riding the road's elevation) reads
+    as flat; without the high-pass its slope of ln would be 2/t, about +0.27 1/s."""
+    m = compute_metrics(_result(n=10001, suspension_stroke=lambda t: 0.01 * t * t))
+    assert m["suspension_stroke_growth_rate"] < 0.1 and m["stable"] is True
+
+
+def test_growth_rate_needs_four_windows_and_a_non_finite_run_grows():
+    short = compute_metrics(_result(n=3001, suspension_stroke=lambda t: np.exp(t)))
+    assert math.isnan(short["suspension_stroke_growth_rate"]) and short["stable"] is True
+    x = np.zeros(10001)
+    x[-10:] = np.nan
+    m = compute_metrics(_result(n=10001, suspension_stroke=x))
+    assert m["suspension_stroke_growth_rate"] == math.inf and m["stable"] is False
+
+
+def test_a_diverged_run_is_not_stable():
+    from cosim.engine.results import SimulationResult
+
+    r = _result(n=10001)
+    r = SimulationResult(time=r.time, signals=r.signals, units={}, diverged=True,
+                         diverged_time=9.0)
+    assert compute_metrics(r)["stable"] is False

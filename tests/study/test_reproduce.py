@@ -74,3 +74,18 @@ def test_the_baselines_table_is_in_the_report(reproduction):
     assert "## Baselines (not in the paper)" in report
     assert "| a | lqr-nopredict |" in report and "The predictor changes the LQR's a_w" in report
     assert len(table["statements"]) == 2
+
+
+def test_the_robustness_study_covers_the_baselines_with_the_growth_criterion(reproduction):
+    out, _ = reproduction
+    summary = json.loads((out / "reproduce.json").read_text())
+    limits = summary["largest_stable_delay"]
+    assert set(limits) == {"ft", "nocomp", "skyhook", "groundhook", "hybrid", "lqr",
+                           "lqr-nopredict"}
+    for margin in limits.values():
+        assert {"stable_up_to", "unstable_at", "growth_rate_stable", "growth_rate_unstable",
+                "not_diverged_up_to"} <= set(margin)
+    report = (out / "report.md").read_text()
+    assert "| controller | stable up to | growth rate there (1/s) | unstable at |" in report
+    for name in limits:
+        assert f"\n| {name} | " in report
