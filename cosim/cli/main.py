@@ -26,6 +26,8 @@ SUBCOMMANDS = {
                                "tables and report"),
     "sweep": ("sweep", "run many co-simulations over a grid or list of settings (Dask)"),
     "plot": ("plot", "overlay the runs of several cosim run folders in one figure"),
+    "comfort": ("comfort", "compare the controllers' comfort and road holding from rest on "
+                           "ISO 8608 roads"),
     "build": ("build", "build the project's FMUs from source"),
     "export-ssp": ("export_ssp", "write the closed loop (road, controller, delay, plant) as an "
                                  "SSP"),

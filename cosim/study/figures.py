@@ -25,7 +25,10 @@ STYLE = {
     "hybrid": dict(color="tab:pink", lw=1.0, ls="-.", label="hybrid"),
     "lqr": dict(color="tab:cyan", lw=1.2, ls="-.", label="LQR with predictor"),
     "lqr-nopredict": dict(color="tab:gray", lw=1.0, ls=":", label="LQR without predictor"),
+    "ft-tuned": dict(color="navy", lw=1.2, ls="--", label="finite-time, tuned gains"),
 }
+#: Markers of the ISO 8608 road classes in the comfort figure.
+CLASS_MARKERS = {"A": "v", "B": "o", "C": "s", "D": "^", "E": "D", "F": "P", "G": "X", "H": "*"}
 
 
 def _plt():
@@ -213,4 +216,39 @@ def excitation(outcomes: dict, keys: list[tuple[str, str]], path: Path) -> Path:
     ax.set_title("Persistent-excitation monitor (Remark 5): λ_min(H) > 0 means PE")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def comfort_pareto(cells, z_max: float, path: Path) -> Path:
+    """Comfort against road holding and stroke: the mean a_w of every controller in every
+    condition of the comfort study (:mod:`cosim.study.comfort`) against its mean tire-load
+    ratio peak and stroke peak; colour the controller, marker the road class, size the
+    speed; the limits 1 and z_max dashed."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
+    speeds = sorted({c.speed for c in cells})
+    sizes = {v: 20 + 40 * i for i, v in enumerate(speeds)}
+    for ax, metric, limit, label in (
+            (axes[0], "tire_load_ratio_peak", 1.0, "tire-load ratio peak, eq. (5)"),
+            (axes[1], "suspension_stroke_peak", z_max, "suspension stroke peak (m)")):
+        for c in cells:
+            style = STYLE[c.controller]
+            ax.scatter(c.mean(metric), c.mean("body_acceleration_wk_rms"), s=sizes[c.speed],
+                       marker=CLASS_MARKERS.get(c.road_class, "o"), color=style["color"],
+                       alpha=0.8, edgecolors="none")
+        ax.axvline(limit, color="k", ls="--", lw=0.8)
+        ax.set_xlabel(label)
+        ax.set_xscale("log")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("ISO 2631 a_w (m/s²)")
+    axes[0].set_yscale("log")
+    handles = [plt.Line2D([], [], color=STYLE[n]["color"], marker="o", ls="",
+                          label=STYLE[n]["label"])
+               for n in dict.fromkeys(c.controller for c in cells)]
+    handles += [plt.Line2D([], [], color="k", marker=CLASS_MARKERS.get(k, "o"), ls="",
+                           label=f"class {k}") for k in dict.fromkeys(c.road_class for c in cells)]
+    handles += [plt.Line2D([], [], color="k", marker="o", ls="", ms=(sizes[v] ** 0.5),
+                           label=f"{v:g} m/s") for v in speeds]
+    axes[1].legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    fig.suptitle("Comfort against road holding and stroke, from rest (means over seeds)")
     return _save(fig, path)

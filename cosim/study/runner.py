@@ -31,6 +31,8 @@ class StudyRun:
     key: str
     point: RunPoint
     record_weights: bool = False
+    keep_signals: bool = True
+    """False: only the metrics are kept (the run streams nothing into memory)."""
 
 
 @dataclass
@@ -49,6 +51,9 @@ class RunOutcome:
 
 def execute(study_run: StudyRun, fmus: dict[str, str]) -> RunOutcome:
     """Run one study run in this process (used by the workers and for serial runs)."""
+    if not study_run.keep_signals:
+        result = run_point(study_run.point, fmus, controller_outputs=[], keep_in_memory=False)
+        return RunOutcome(study_run, result.metrics, result.time)
     outputs = None if study_run.record_weights else SCALAR_DIAGNOSTICS
     result = run_point(study_run.point, fmus, controller_outputs=outputs)
     signals = {name: result.signals[name] for name in KEPT_SIGNALS if name in result.signals}

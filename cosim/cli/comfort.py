@@ -1,0 +1,78 @@
+"""``cosim comfort``: comfort and road holding from rest on ISO 8608 roads, the controllers
+side by side (:mod:`cosim.study.comfort`)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from cosim.cli.common import EXIT_OK, positive_float, positive_int, subcommand_parser
+from cosim.errors import ConfigurationError, SettingsError
+from cosim.study.comfort import ComfortSettings, comfort_runs, run_comfort
+
+HELP = "compare the controllers' comfort and road holding from rest on ISO 8608 roads"
+DESCRIPTION = """\
+Compare the controllers' comfort and road holding from rest on ISO 8608 roads.
+
+Passive, skyhook, hybrid, LQR with and without predictor and the paper's controller, each
+from rest on ISO 8608 roads of several classes and speeds and seeds (default: classes B, C,
+D at 10, 20, 30 m/s, 30 s, seeds 0-2, tau = 40 ms). Writes OUT/report.md (verdicts: who
+beats passive on a_w, at what cost), OUT/summary.csv (mean and spread over the seeds),
+OUT/runs.csv, OUT/comfort.json and OUT/figures/comfort_pareto.png."""
+EXAMPLES = """\
+  cosim comfort                                    the full study (189 runs of 30 s)
+  cosim comfort --classes C --speeds 20 --seeds 0,1 --stop-time 10 --out comfort_c"""
+
+
+def _list(kind, text: str, what: str) -> tuple:
+    try:
+        return tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ConfigurationError(f"{what}: {text!r} is not a comma-separated list of "
+                                 f"{kind.__name__} values.") from None
+
+
+def add_parser(subparsers):
+    p = subcommand_parser(subparsers, "comfort", HELP, DESCRIPTION, EXAMPLES)
+    p.add_argument("--classes", default="B,C,D", metavar="B,C,D",
+                   help="ISO 8608 road classes, comma separated (default: B,C,D)")
+    p.add_argument("--speeds", default="10,20,30", metavar="V1,V2,...",
+                   help="vehicle speeds [m/s], comma separated (default: 10,20,30)")
+    p.add_argument("--seeds", default="0,1,2", metavar="S1,S2,...",
+                   help="road seeds, comma separated (default: 0,1,2)")
+    p.add_argument("--stop-time", type=positive_float, default=30.0, metavar="SECONDS",
+                   help="length of every run [s] (default: 30)")
+    p.add_argument("--delay", type=positive_float, default=ComfortSettings.delay,
+                   metavar="SECONDS", help="actuator input delay tau [s] (default: 0.04)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="parallel processes (default: the machine's cores)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR",
+                   help="where to build the FMUs (default: OUT/fmus)")
+    p.add_argument("--out", default="comfort", metavar="DIR",
+                   help="output folder (default: comfort)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return cmd_comfort
+
+
+def settings_from(args) -> ComfortSettings:
+    """The study's settings from the options, every run checked before any FMU is built."""
+    settings = ComfortSettings(
+        classes=tuple(c.strip().upper() for c in args.classes.split(",") if c.strip()),
+        speeds=_list(float, args.speeds, "--speeds"), seeds=_list(int, args.seeds, "--seeds"),
+        stop_time=args.stop_time, delay=args.delay, workers=args.workers)
+    problems = [f"--{name}: give at least one value." for name in ("classes", "speeds", "seeds")
+                if not getattr(settings, name)]
+    if not problems:
+        for run in comfort_runs(dataclasses.replace(settings, seeds=settings.seeds[:1])):
+            problems += run.point.problems()
+    if problems:
+        raise SettingsError(list(dict.fromkeys(problems)), "The study's settings")
+    return settings
+
+
+def cmd_comfort(args) -> int:
+    summary = run_comfort(args.out, settings_from(args), args.fmu_dir, not args.quiet)
+    for verdict in summary["verdicts"]:
+        print(verdict["statement"])
+    print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s; wrote {args.out}/report.md, "
+          f"summary.csv, runs.csv, comfort.json, figures/comfort_pareto.png")
+    return EXIT_OK

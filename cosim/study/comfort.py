@@ -1,0 +1,275 @@
+"""Comfort and road holding from rest: the controllers on ISO 8608 roads, as a suspension
+engineer compares them (``cosim comfort``; not in the paper).
+
+Every run starts at rest (plant ``x1_0 = 0``, so no initial displacement dominates the
+metrics as in the paper's set-up), on an ISO 8608 road of class B, C or D at 10, 20 and
+30 m/s, for 30 s, with τ = 40 ms and every controller's nominal delay the actual one, for
+several seeds of the road. The controllers: passive, skyhook, hybrid, LQR with and without
+its predictor (the ``BaselineController`` FMU with the gains of ``fmu_baseline/
+README.md``), the paper's controller with its section IV values (``ft``, the FMU's
+defaults) and, when a parameter set is given, the paper's controller with tuned gains
+(``ft-tuned``, e.g. ``examples/ft_tuned.ssv`` from ``cosim tune``). Groundhook is left
+out: it diverges at τ = 40 ms (the reproduction's baseline table).
+
+Per controller and condition (class, speed): the mean and the spread (standard deviation,
+minimum, maximum) over the seeds of a_w (ISO 2631-1 W_k), VDV, x1 RMS, the stroke peak
+against z_max, the tire-load ratio peak and its time over 1, the force RMS and peak. A
+diverged or failed run is counted and left out of the means. The verdicts are computed:
+for each controller, in how many conditions its a_w is below passive's by more than the
+spread over the seeds and 1 %, and what that costs (stroke, tire load, force).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cosim.build.fmus import build_fmu
+from cosim.defaults import DELAY, Z_MAX
+from cosim.engine.point import POINT_FMUS, RunPoint
+from cosim.engine.results import json_ready
+from cosim.study import figures
+from cosim.study.report import REL_TOL, cell
+from cosim.study.runner import StudyRun, execute_all
+
+#: The controllers of the study, in the order of its tables ("ft-tuned" joins when given).
+CONTROLLERS = ("passive", "skyhook", "hybrid", "lqr", "lqr-nopredict", "ft")
+#: Name of the paper's controller with tuned gains.
+TUNED = "ft-tuned"
+#: The metrics of the table: (metric, heading).
+COLUMNS = (("body_acceleration_wk_rms", "a_w (m/s²)"), ("vdv", "VDV (m/s^1.75)"),
+           ("body_displacement_rms", "x1 RMS (m)"), ("suspension_stroke_peak", "stroke peak (m)"),
+           ("tire_load_ratio_peak", "tire-load peak"),
+           ("tire_load_ratio_time_over_1", "time tire-load ≥ 1"),
+           ("actuator_force_rms", "force RMS (N)"), ("actuator_force_peak", "force peak (N)"))
+
+
+@dataclass(frozen=True)
+class ComfortSettings:
+    """What the study runs (defaults: the issue's set-up)."""
+
+    classes: tuple[str, ...] = ("B", "C", "D")
+    speeds: tuple[float, ...] = (10.0, 20.0, 30.0)
+    seeds: tuple[int, ...] = (0, 1, 2)
+    stop_time: float = 30.0
+    delay: float = DELAY
+    tuned: tuple[tuple[str, object], ...] = ()
+    """Controller parameters of ``ft-tuned`` (empty: the study runs without it)."""
+    workers: int | None = None
+
+    @classmethod
+    def quick(cls, tuned: tuple = ()) -> "ComfortSettings":
+        """A short version for tests: one class, one speed, two seeds, 5 s."""
+        return cls(classes=("C",), speeds=(20.0,), seeds=(0, 1), stop_time=5.0, tuned=tuned)
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        return CONTROLLERS + ((TUNED,) if self.tuned else ())
+
+
+def condition_key(road_class: str, speed: float) -> str:
+    return f"{road_class}@{speed:g}"
+
+
+def run_key(controller: str, road_class: str, speed: float, seed: int) -> str:
+    """``lqr/C@20/s1``."""
+    return f"{controller}/{condition_key(road_class, speed)}/s{seed}"
+
+
+def comfort_runs(settings: ComfortSettings) -> list[StudyRun]:
+    """Every run of the study (metrics only; no signals are kept)."""
+    runs = []
+    for road_class in settings.classes:
+        for speed in settings.speeds:
+            for seed in settings.seeds:
+                for name in settings.controllers:
+                    controller, parameters = ((("ft", settings.tuned)) if name == TUNED
+                                              else (name, ()))
+                    point = RunPoint(road=f"iso8608-{road_class}", controller=controller,
+                                     delay=settings.delay, speed=speed, seed=seed,
+                                     stop_time=settings.stop_time, parameters=parameters,
+                                     plant_parameters=(("x1_0", 0.0),))
+                    runs.append(StudyRun(run_key(name, road_class, speed, seed), point,
+                                         keep_signals=False))
+    return runs
+
+
+@dataclass
+class Cell:
+    """One controller in one condition: the statistics of each metric over the seeds."""
+
+    controller: str
+    road_class: str
+    speed: float
+    runs: int
+    usable: int
+    """Runs that neither diverged nor failed (the statistics are over these)."""
+    stats: dict[str, dict[str, float]] = field(default_factory=dict)
+    """``{metric: {"mean", "std", "min", "max"}}``."""
+
+    def mean(self, metric: str) -> float:
+        return self.stats[metric]["mean"]
+
+
+def _statistics(values: list[float]) -> dict[str, float]:
+    x = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if x.size == 0:
+        return dict(mean=math.nan, std=math.nan, min=math.nan, max=math.nan)
+    return dict(mean=float(x.mean()), std=float(x.std(ddof=1)) if x.size > 1 else 0.0,
+                min=float(x.min()), max=float(x.max()))
+
+
+def summarise(outcomes: dict, settings: ComfortSettings) -> list[Cell]:
+    """The cells of the study, in table order (condition, then controller)."""
+    cells = []
+    for road_class in settings.classes:
+        for speed in settings.speeds:
+            for name in settings.controllers:
+                metrics = [outcomes[run_key(name, road_class, speed, s)].metrics
+                           for s in settings.seeds]
+                usable = [m for m in metrics if m["success"] and not m["diverged"]]
+                cells.append(Cell(name, road_class, speed, len(metrics), len(usable),
+                                  {k: _statistics([m[k] for m in usable]) for k, _ in COLUMNS}))
+    return cells
+
+
+def _beats(cell: Cell, passive: Cell, metric: str = "body_acceleration_wk_rms") -> bool:
+    """``cell`` is below passive by more than 1 % and more than the seeds' spread of both."""
+    if cell.usable < cell.runs or not math.isfinite(cell.mean(metric)):
+        return False
+    margin = max(REL_TOL * passive.mean(metric),
+                 cell.stats[metric]["std"] + passive.stats[metric]["std"])
+    return cell.mean(metric) < passive.mean(metric) - margin
+
+
+def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
+    """Per controller: the conditions where it beats passive on comfort, and the cost."""
+    by = {(c.controller, c.road_class, c.speed): c for c in cells}
+    conditions = [(k, v) for k in settings.classes for v in settings.speeds]
+    out = []
+    for name in settings.controllers[1:]:
+        better, ratios = [], []
+        costs = {"suspension_stroke_peak": [], "tire_load_ratio_peak": [],
+                 "body_displacement_rms": []}
+        diverged, violations = 0, []
+        for road_class, speed in conditions:
+            cell, passive = by[(name, road_class, speed)], by[("passive", road_class, speed)]
+            diverged += cell.runs - cell.usable
+            aw = cell.mean("body_acceleration_wk_rms")
+            ratios.append(aw / passive.mean("body_acceleration_wk_rms"))
+            for metric in costs:
+                costs[metric].append(cell.mean(metric) / passive.mean(metric))
+            if _beats(cell, passive):
+                better.append(condition_key(road_class, speed))
+            if cell.stats["suspension_stroke_peak"]["max"] >= Z_MAX or \
+                    cell.stats["tire_load_ratio_peak"]["max"] >= 1.0:
+                violations.append(condition_key(road_class, speed))
+        finite = [r for r in ratios if math.isfinite(r)]
+        out.append({
+            "controller": name, "conditions": len(conditions), "beats_passive": better,
+            "a_w_ratio_min": min(finite, default=math.nan),
+            "a_w_ratio_max": max(finite, default=math.nan),
+            "stroke_ratio_mean": float(np.nanmean(costs["suspension_stroke_peak"])),
+            "tire_load_ratio_mean": float(np.nanmean(costs["tire_load_ratio_peak"])),
+            "x1_rms_ratio_mean": float(np.nanmean(costs["body_displacement_rms"])),
+            "runs_diverged": diverged, "pr_violated_in": violations,
+            "statement": (
+                f"{name}: a_w below passive (by more than the seeds' spread and "
+                f"{REL_TOL:.0%}) in {len(better)} of {len(conditions)} conditions"
+                f"{' (' + ', '.join(better) + ')' if better else ''}; a_w / passive from "
+                f"{cell_ratio(min(finite, default=math.nan))} to "
+                f"{cell_ratio(max(finite, default=math.nan))}; stroke peak "
+                f"{cell_ratio(float(np.nanmean(costs['suspension_stroke_peak'])))} and "
+                f"tire-load peak {cell_ratio(float(np.nanmean(costs['tire_load_ratio_peak'])))}"
+                f" x passive on average (x1 RMS "
+                f"{cell_ratio(float(np.nanmean(costs['body_displacement_rms'])))} x); PR2 or "
+                f"PR3 violated in "
+                f"{', '.join(violations) if violations else 'no condition'}; "
+                f"{diverged} run(s) diverged or failed.")})
+    return out
+
+
+def cell_ratio(x: float) -> str:
+    return "–" if not math.isfinite(x) else f"{x:.3g}"
+
+
+def markdown(cells: list[Cell], found: list[dict], settings: ComfortSettings,
+             figure: str, runs: int, elapsed: float) -> list[str]:
+    """The section of the report: set-up, verdicts, the table."""
+    seeds = ", ".join(str(s) for s in settings.seeds)
+    lines = ["# Comfort and road holding from rest", "",
+             f"ISO 8608 classes {', '.join(settings.classes)} at "
+             f"{', '.join(f'{v:g}' for v in settings.speeds)} m/s, {settings.stop_time:g} s "
+             f"from rest (x1(0) = 0), τ = {settings.delay * 1e3:g} ms, seeds {seeds}; "
+             f"{runs} runs in {elapsed:.0f} s (`cosim comfort`). Means over the seeds ± "
+             "standard deviation; a run that diverged is left out and counted.", "",
+             "## Verdicts", ""]
+    lines += [f"- {v['statement']}" for v in found]
+    lines += ["", f"![a_w against tire load and stroke]({figure})", "",
+              "## Table", "",
+              "| class | speed (m/s) | controller | " +
+              " | ".join(h for _, h in COLUMNS) + " | runs used |",
+              "|" + "---|" * (len(COLUMNS) + 4)]
+    for c in cells:
+        values = " | ".join(
+            f"{cell(c.stats[k]['mean'])} ± {cell(c.stats[k]['std'])}" for k, _ in COLUMNS)
+        lines.append(f"| {c.road_class} | {c.speed:g} | {c.controller} | {values} | "
+                     f"{c.usable}/{c.runs} |")
+    return lines + [""]
+
+
+def run_comfort(out: str | Path = "comfort", settings: ComfortSettings | None = None,
+                fmu_dir: str | Path | None = None, progress: bool = True) -> dict:
+    """Run the study and write ``OUT/report.md``, ``OUT/runs.csv`` (one row per run),
+    ``OUT/summary.csv`` (one row per controller and condition), ``OUT/comfort.json`` and
+    ``OUT/figures/comfort_pareto.png``; return the summary."""
+    settings = settings or ComfortSettings()
+    out = Path(out)
+    started = time.perf_counter()
+    folder = Path(fmu_dir) if fmu_dir else out / "fmus"
+    fmus = {name: build_fmu(name, folder) for name in POINT_FMUS}
+    runs = comfort_runs(settings)
+    outcomes = execute_all(runs, fmus, settings.workers, progress, "comfort")
+    cells = summarise(outcomes, settings)
+    found = verdicts(cells, settings)
+    elapsed = time.perf_counter() - started
+    figure = figures.comfort_pareto(cells, Z_MAX, out / "figures" / "comfort_pareto.png")
+    _write_runs(out / "runs.csv", runs, outcomes)
+    _write_summary(out / "summary.csv", cells)
+    summary = {"settings": asdict(settings), "runs": len(runs), "elapsed_s": elapsed,
+               "verdicts": found,
+               "cells": [{"controller": c.controller, "road_class": c.road_class,
+                          "speed": c.speed, "runs": c.runs, "usable": c.usable,
+                          "stats": c.stats} for c in cells]}
+    (out / "comfort.json").write_text(json.dumps(json_ready(summary), indent=2) + "\n")
+    lines = markdown(cells, found, settings, str(figure.relative_to(out)), len(runs), elapsed)
+    (out / "report.md").write_text("\n".join(lines))
+    return summary
+
+
+def _write_runs(path: Path, runs: list[StudyRun], outcomes: dict) -> None:
+    metrics = [k for k, _ in COLUMNS] + ["diverged", "success", "message"]
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["run", "controller", "road", "speed", "seed", *metrics])
+        for run in runs:
+            m = outcomes[run.key].metrics
+            writer.writerow([run.key, run.key.split("/")[0], run.point.road, run.point.speed,
+                             run.point.seed, *(m[k] for k in metrics)])
+
+
+def _write_summary(path: Path, cells: list[Cell]) -> None:
+    stats = ("mean", "std", "min", "max")
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["controller", "road_class", "speed", "runs", "usable",
+                         *(f"{k}_{s}" for k, _ in COLUMNS for s in stats)])
+        for c in cells:
+            writer.writerow([c.controller, c.road_class, c.speed, c.runs, c.usable,
+                             *(c.stats[k][s] for k, _ in COLUMNS for s in stats)])
