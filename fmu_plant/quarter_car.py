@@ -22,18 +22,25 @@ the static load :math:`(m_s + m_u) g`.
 
 Inputs over one communication step
 ----------------------------------
-Over a step :math:`[t_k, t_k + h)` the actuator force is held constant
-(zero-order hold, as in FMI 2.0 co-simulation without input interpolation)
-and the road is the straight line
+Over a step :math:`[t_k, t_k + h)` the actuator force and the road are straight lines,
 
-.. math::  z_r(t) = z_{r,k} + v_{r,k} (t - t_k), \qquad \dot z_r(t) = v_{r,k},
+.. math::
 
-where :math:`z_{r,k}` is the road height at :math:`t_k` and :math:`v_{r,k}`
-the road velocity supplied for the step. The master supplies the slope of
-the road over the coming step, :math:`(z_r(t_{k+1}) - z_r(t_k))/h`, so the
-plant sees the piecewise-linear interpolant of the road samples with its
-exact derivative; a host that supplies the instantaneous derivative gets a
-first-order (tangent) hold instead.
+    U_\tau(t) = U_{\tau,k} + \dot U_{\tau,k} (t - t_k), \qquad
+    z_r(t) = z_{r,k} + v_{r,k} (t - t_k), \qquad \dot z_r(t) = v_{r,k},
+
+where :math:`U_{\tau,k}` is the force at :math:`t_k` (``force``) and
+:math:`\dot U_{\tau,k}` its rate over the step (``force_rate``, 0 by default: the
+zero-order hold of FMI 2.0 co-simulation without input interpolation),
+:math:`z_{r,k}` is the road height at :math:`t_k` and :math:`v_{r,k}` the road
+velocity supplied for the step. The project's master supplies the slopes over the
+coming step, :math:`(U(t_{k+1} - \tau) - U(t_k - \tau))/h` when the delay line
+already holds the end value (:math:`\tau \ge h`) and
+:math:`(z_r(t_{k+1}) - z_r(t_k))/h`, so the plant sees the piecewise-linear
+interpolants of the samples; a host that supplies the instantaneous derivative of
+the road gets a first-order (tangent) hold instead. After the step both lines
+have moved to their end points, so the outputs (the body acceleration among
+them) are those at :math:`t_{k+1}` with the force :math:`U_\tau(t_{k+1})`.
 
 Integration
 -----------
@@ -180,6 +187,7 @@ class QuarterCar:
         """Return to the initial condition, with zero inputs."""
         self.x1, self.x2, self.x3, self.x4 = (float(v) for v in self.params.initial_state)
         self.force = 0.0
+        self.force_rate = 0.0
         self.road_height = 0.0
         self.road_velocity = 0.0
 
@@ -192,20 +200,21 @@ class QuarterCar:
     def state(self, x) -> None:
         self.x1, self.x2, self.x3, self.x4 = (float(v) for v in x)
 
-    def _rhs(self, x1, x2, x3, x4, z_r):
+    def _rhs(self, x1, x2, x3, x4, z_r, force):
         p = self.params
         stroke = x1 - x3
         F_d = p.b_s * (x2 - x4)
         F_s = p.k_s * stroke + p.k_sn * stroke * stroke * stroke
         F_tb = p.k_t * (x3 - z_r) + p.b_t * (x4 - self.road_velocity)
-        return (x2, (self.force - F_d - F_s) * self._inv_ms,
-                x4, (F_d + F_s - F_tb - self.force) * self._inv_mu)
+        return (x2, (force - F_d - F_s) * self._inv_ms,
+                x4, (F_d + F_s - F_tb - force) * self._inv_mu)
 
     def advance(self, h: float) -> None:
         """Integrate over one communication step of length ``h`` [s].
 
-        The inputs ``force``, ``road_height`` and ``road_velocity`` set before
-        the call apply to the whole step (see the module docstring).
+        The inputs ``force``, ``force_rate``, ``road_height`` and ``road_velocity``
+        set before the call define the lines of the whole step (see the module
+        docstring); ``force`` and ``road_height`` end at the lines' end points.
         """
         if not h > 0:
             raise ValueError(f"The step size must be > 0 s, got {h!r}.")
@@ -214,17 +223,21 @@ class QuarterCar:
         dt = h / n
         half, c = 0.5 * dt, dt / 6.0
         z0, v = self.road_height, self.road_velocity
+        f0, f_rate = self.force, self.force_rate
         x1, x2, x3, x4 = self.x1, self.x2, self.x3, self.x4
         # The four stages of RK4 with _rhs written out (a call per stage would cost more
         # than its arithmetic); the operations are those of _rhs, in the same order, so the
         # result is bitwise that of rk4 over _rhs. dx1/dt = x2 and dx3/dt = x4 need no code.
         b_s, k_s, k_sn, k_t, b_t = p.b_s, p.k_s, p.k_sn, p.k_t, p.b_t
-        force, inv_ms, inv_mu = self.force, self._inv_ms, self._inv_mu
+        inv_ms, inv_mu = self._inv_ms, self._inv_mu
         for i in range(n):
             s = i * dt  # time since the start of the communication step
             z_a = z0 + v * s
             z_m = z0 + v * (s + 0.5 * dt)
             z_b = z0 + v * (s + dt)
+            force = f0 + f_rate * s  # the force of stage 1, then 2 and 3, then 4
+            force_m = f0 + f_rate * (s + 0.5 * dt)
+            force_b = f0 + f_rate * (s + dt)
             stroke = x1 - x3  # stage 1 at (x, z_a)
             F_d = b_s * (x2 - x4)
             F_s = k_s * stroke + k_sn * stroke * stroke * stroke
@@ -235,32 +248,34 @@ class QuarterCar:
             F_d = b_s * (y2 - y4)
             F_s = k_s * stroke + k_sn * stroke * stroke * stroke
             F_tb = k_t * (y3 - z_m) + b_t * (y4 - v)
-            a2, w2 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            a2, w2 = (force_m - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force_m) * inv_mu
             q1, q2, q3, q4 = x1 + half * y2, x2 + half * a2, x3 + half * y4, x4 + half * w2
             stroke = q1 - q3  # stage 3 at (q, z_m)
             F_d = b_s * (q2 - q4)
             F_s = k_s * stroke + k_sn * stroke * stroke * stroke
             F_tb = k_t * (q3 - z_m) + b_t * (q4 - v)
-            a3, w3 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            a3, w3 = (force_m - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force_m) * inv_mu
             e1, e2, e3, e4 = x1 + dt * q2, x2 + dt * a3, x3 + dt * q4, x4 + dt * w3
             stroke = e1 - e3  # stage 4 at (e, z_b)
             F_d = b_s * (e2 - e4)
             F_s = k_s * stroke + k_sn * stroke * stroke * stroke
             F_tb = k_t * (e3 - z_b) + b_t * (e4 - v)
-            a4, w4 = (force - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force) * inv_mu
+            a4, w4 = (force_b - F_d - F_s) * inv_ms, (F_d + F_s - F_tb - force_b) * inv_mu
             x1, x2, x3, x4 = (x1 + c * (x2 + 2.0 * (y2 + q2) + e2),
                               x2 + c * (a1 + 2.0 * (a2 + a3) + a4),
                               x3 + c * (x4 + 2.0 * (y4 + q4) + e4),
                               x4 + c * (w1 + 2.0 * (w2 + w3) + w4))
         self.x1, self.x2, self.x3, self.x4 = x1, x2, x3, x4
-        # After the step the road has moved along the line to its end point.
+        # After the step the road and the force have moved along their lines to the end
+        # points (with a held force, force_rate = 0, the force stays bitwise the same).
         self.road_height = z0 + v * h
+        self.force = f0 + f_rate * h
 
     def outputs(self) -> dict[str, float]:
         """Measured quantities at the current time, with the current inputs, by name.
 
         ``body_acceleration`` is :math:`\\dot x_2` evaluated with the force and
-        road currently set, i.e. at the start of the next step.
+        road currently set: after a step, at the end points of its lines.
         """
         return dict(zip(OUTPUT_NAMES, self.output_values()))
 
@@ -268,7 +283,7 @@ class QuarterCar:
         """The values of :meth:`outputs` as a tuple, in the order of :data:`OUTPUT_NAMES`."""
         p = self.params
         x1, x2, x3, x4 = self.x1, self.x2, self.x3, self.x4
-        _, body_acceleration, _, _ = self._rhs(x1, x2, x3, x4, self.road_height)
+        _, body_acceleration, _, _ = self._rhs(x1, x2, x3, x4, self.road_height, self.force)
         tire_force = p.k_t * (x3 - self.road_height) + p.b_t * (x4 - self.road_velocity)
         return (x1, x2, body_acceleration, x3, x4, x1 - x3, tire_force,
                 abs(tire_force) / self._static_load)

@@ -42,7 +42,11 @@ _PARAMETERS = (
 
 _INPUTS = (
     Variable("actuator_force", "Real", "input", 0.0,
-             "Actuator force applied between body and wheel, already delayed (U(t - tau))", "N"),
+             "Actuator force applied between body and wheel, already delayed (U(t - tau)), at "
+             "the start of the step", "N"),
+    Variable("actuator_force_rate", "Real", "input", 0.0,
+             "Rate of the delayed force over the step; the force is actuator_force + "
+             "actuator_force_rate*(t - t_k) within it (0: held)", "N/s"),
     Variable("road_height", "Real", "input", 0.0, "Road height z_r at the start of the step", "m"),
     Variable("road_velocity", "Real", "input", 0.0,
              "Road velocity over the step; the road is z_r + road_velocity*(t - t_k) within it",
@@ -88,21 +92,23 @@ class QuarterCarPlant(TableSlave):
     def core_state(self) -> dict:
         c = self.core
         return {"x": [c.x1, c.x2, c.x3, c.x4],
-                "inputs": [c.force, c.road_height, c.road_velocity]}
+                "inputs": [c.force, c.force_rate, c.road_height, c.road_velocity]}
 
     def load_core_state(self, state: dict) -> None:
         c = self.core
         c.x1, c.x2, c.x3, c.x4 = state["x"]
-        c.force, c.road_height, c.road_velocity = state["inputs"]
+        c.force, c.force_rate, c.road_height, c.road_velocity = state["inputs"]
 
     def _copy_inputs(self) -> bool:
-        values = (self.actuator_force, self.road_height, self.road_velocity)
-        if not math.isfinite(values[0] + values[1] + values[2]):  # NaN or inf in any
-            self.log_error(f"{self.instance_name}: non-finite input (actuator_force, road_height, "
-                           f"road_velocity) = {values!r}; the step is discarded.")
+        values = (self.actuator_force, self.actuator_force_rate, self.road_height,
+                  self.road_velocity)
+        if not math.isfinite(values[0] + values[1] + values[2] + values[3]):  # NaN or inf
+            self.log_error(f"{self.instance_name}: non-finite input (actuator_force, "
+                           f"actuator_force_rate, road_height, road_velocity) = {values!r}; "
+                           f"the step is discarded.")
             return False
         core = self.core
-        core.force, core.road_height, core.road_velocity = values
+        core.force, core.force_rate, core.road_height, core.road_velocity = values
         return True
 
     def _copy_outputs(self) -> None:

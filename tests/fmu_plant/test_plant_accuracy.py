@@ -127,7 +127,9 @@ def test_energy_does_not_grow_without_control():
 
 
 def test_advance_is_classic_rk4_over_the_right_hand_side_bitwise():
-    """advance() writes the four RK4 stages out; they must be those of RK4 over _rhs."""
+    """advance() writes the four RK4 stages out; they must be those of RK4 over _rhs, with
+    the force and the road on their lines over the step, which both end at their end
+    points."""
     car = QuarterCar(QuarterCarParameters(x1_0=0.06, max_internal_step=2.5e-4))
     reference = QuarterCar(QuarterCarParameters(x1_0=0.06, max_internal_step=2.5e-4))
     h, n = 1e-3, 4
@@ -135,21 +137,27 @@ def test_advance_is_classic_rk4_over_the_right_hand_side_bitwise():
     for k in range(500):
         for c in (car, reference):
             c.force, c.road_height = 800.0 * np.sin(0.02 * k), 0.03 * np.sin(0.005 * k)
+            c.force_rate = 3e4 * np.cos(0.07 * k) if k % 3 else 0.0
             c.road_velocity = 0.2 * np.cos(0.03 * k)
         car.advance(h)
         x = [reference.x1, reference.x2, reference.x3, reference.x4]
         z0, v = reference.road_height, reference.road_velocity
+        f0, f_rate = reference.force, reference.force_rate
         for i in range(n):
             s = i * dt
-            k1 = reference._rhs(*x, z0 + v * s)
+            k1 = reference._rhs(*x, z0 + v * s, f0 + f_rate * s)
             k2 = reference._rhs(*[xi + 0.5 * dt * ki for xi, ki in zip(x, k1)],
-                                z0 + v * (s + 0.5 * dt))
+                                z0 + v * (s + 0.5 * dt), f0 + f_rate * (s + 0.5 * dt))
             k3 = reference._rhs(*[xi + 0.5 * dt * ki for xi, ki in zip(x, k2)],
-                                z0 + v * (s + 0.5 * dt))
-            k4 = reference._rhs(*[xi + dt * ki for xi, ki in zip(x, k3)], z0 + v * (s + dt))
+                                z0 + v * (s + 0.5 * dt), f0 + f_rate * (s + 0.5 * dt))
+            k4 = reference._rhs(*[xi + dt * ki for xi, ki in zip(x, k3)], z0 + v * (s + dt),
+                                f0 + f_rate * (s + dt))
             x = [xi + dt / 6.0 * (a + 2.0 * (b + c) + d)
                  for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
         reference.x1, reference.x2, reference.x3, reference.x4 = x
-        reference.road_height = z0 + v * h
+        reference.road_height, reference.force = z0 + v * h, f0 + f_rate * h
         assert (car.x1, car.x2, car.x3, car.x4) == tuple(x), k
+        assert (car.force, car.road_height) == (reference.force, reference.road_height), k
+        assert car.output_values() == reference.output_values(), k
     assert abs(car.x1) > 1e-3  # it moved
+
