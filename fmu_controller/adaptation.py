@@ -21,12 +21,24 @@ Adaptive laws, all with the projection of :math:`\hat W` onto the ball
 * "gradient": :math:`\Gamma\,\mathrm{Proj}(\Phi r)`;
 * "frozen": :math:`\dot{\hat W} = 0`.
 
-Discretisation: :math:`\mathcal H, \mathcal G` exactly for :math:`\Phi_f, \mathcal V` held
-at their newest value (see :mod:`fmu_controller.filters`); :math:`\hat W` by explicit Euler
-followed by the Euclidean projection onto the ball,
-:math:`\hat W_{k+1} = P(\hat W_k + h\Gamma(\dots))`, :math:`P(w) = w \min(1, W_{max}/|w|)`.
-For a convex set this is the discrete counterpart of the continuous projection operator
-that removes the outward radial component on the boundary; the two agree to
+Discretisation, ``integrator`` "ab2" (second order, the default): :math:`\hat W` by the
+two-step Adams-Bashforth method followed by the Euclidean projection onto the ball,
+
+.. math::
+
+    \hat W_{k+1} = P\left(\hat W_k + h\Gamma\left(\tfrac32 g_k - \tfrac12 g_{k-1}\right)
+    \right), \qquad P(w) = w \min(1, W_{max}/|w|),
+
+with :math:`g_k` the law's bracket at :math:`t_k` (one Euler step from :math:`t_0`, where
+no :math:`g_{-1}` exists), and :math:`\mathcal H, \mathcal G` by the midpoint rule: over
+:math:`[t_{k-1}, t_k]` with :math:`\Phi_f` and :math:`\mathcal V` at the middle of the
+step, the means of their values at its ends, in the exact weight
+:math:`(1 - e^{-\ell h})/\ell` of the forgetting kernel (local error :math:`O(h^3)`).
+``integrator`` "euler" (first order): :math:`\hat W_{k+1} = P(\hat W_k + h\Gamma g_k)`,
+and :math:`\mathcal H, \mathcal G` exactly for :math:`\Phi_f, \mathcal V` held at their
+newest value (see :mod:`fmu_controller.filters`).
+For a convex set the discrete projection is the counterpart of the continuous projection
+operator that removes the outward radial component on the boundary; the two agree to
 :math:`O(h^2)` per step. The guard :math:`\epsilon_O` turns the unit vector
 :math:`\mathcal O/\|\mathcal O\|` into :math:`\mathcal O/\epsilon_O` inside a boundary layer,
 so :math:`\mathcal M` is continuous and zero at :math:`\mathcal O = 0`.
@@ -65,11 +77,13 @@ import struct
 import numpy as np
 
 from .filters import forgetting_coefficients
-from .parameters import ADAPTIVE_LAWS, ControllerParameters
+from .parameters import ADAPTIVE_LAWS, INTEGRATORS, ControllerParameters
 
 __all__ = ["FiniteTimeEstimator", "RENORMALISE_BELOW"]
 
 _PHI, _O, _HO, _W = range(4)  # rows of the stacked update operands
+#: Weights of the newest and the previous bracket of the two-step Adams-Bashforth method.
+AB2_NEW, AB2_OLD = 1.5, -0.5
 _pack_coefficients = struct.Struct("4d").pack_into  # native doubles = float64
 
 RENORMALISE_BELOW = 1e-20
@@ -102,14 +116,20 @@ class FiniteTimeEstimator:
         Guard of O / |O|.
     W_initial : float or sequence of float
         W_hat(0).
+    integrator : str
+        One of ``INTEGRATORS``: "ab2" or "euler" (see the module docstring).
     """
 
     def __init__(self, n_rules: int, step_size: float, *, Gamma: float, L: float,
                  ell: float, law: str = "ft", nu: float = 0.0, sigma_m: float = 0.0,
                  W_max: float = math.inf, O_epsilon: float = 1e-6,
-                 W_initial: float | np.ndarray = 0.0):
+                 W_initial: float | np.ndarray = 0.0, integrator: str = "ab2"):
         if law not in ADAPTIVE_LAWS:
             raise ValueError(f"Unknown adaptive law {law!r}; expected one of {ADAPTIVE_LAWS}.")
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"Unknown integrator {integrator!r}; expected one of "
+                             f"{INTEGRATORS}.")
+        self.integrator = integrator
         self.n_rules = int(n_rules)
         self.step_size = float(step_size)
         self.Gamma, self.L, self.ell = float(Gamma), float(L), float(ell)
@@ -145,6 +165,10 @@ class FiniteTimeEstimator:
         self._coefficients = np.zeros(4)
         self._coefficient_bytes = memoryview(self._coefficients).cast("B")
         self._increment = np.zeros(n)
+        # Adams-Bashforth: the Euler increments h Gamma g of this and the previous step, in
+        # two rows that take turns, and the weights that combine them, per turn.
+        self._increments = np.zeros((2, n))
+        self._ab2_weights = (np.array([AB2_NEW, AB2_OLD]).dot, np.array([AB2_OLD, AB2_NEW]).dot)
         # Bound ndarray.dot methods (they skip the __array_function__ dispatch of np.dot).
         self._outer = self._z_column.dot  # (z_column).dot(z_row, out)
         self._B_HG_dot = self._B_HG.dot
@@ -161,7 +185,8 @@ class FiniteTimeEstimator:
         """Build the estimator of a controller from its (valid) parameters."""
         return cls(params.n_rules, step_size, Gamma=params.Gamma, L=params.L, ell=params.ell,
                    law=params.law, nu=params.nu, sigma_m=params.sigma_m, W_max=params.W_max,
-                   O_epsilon=params.O_epsilon, W_initial=np.asarray(params.W_hat_initial))
+                   O_epsilon=params.O_epsilon, W_initial=np.asarray(params.W_hat_initial),
+                   integrator=params.integrator)
 
     # --- read-only views -------------------------------------------------------------------
     @property
@@ -200,21 +225,33 @@ class FiniteTimeEstimator:
         self._W_hat[:] = self._W_initial
         self._W_norm = None
         self._W_augmented[self.n_rules] = -1.0
+        self._increments.fill(0.0)
+        self._updates = 0  # W_hat updates since the reset (the first one is an Euler step)
         self.O_norm = 0.0
         self.lambda_min_H = 0.0
 
-    def accumulate(self, Phi_f: np.ndarray, V: float) -> None:
-        """Advance H and G (28) over one step with Phi_f and V held."""
+    def accumulate(self, Phi_f: np.ndarray, V: float, Phi_f_before: np.ndarray | None = None,
+                   V_before: float = 0.0) -> None:
+        """Advance H and G (28) over one step: with Phi_f and V held at the values given, or,
+        with ``Phi_f_before`` and ``V_before`` (the values at the start of the step), with
+        the means of both ends (the midpoint rule of the "ab2" integrator)."""
         B = self._B
-        scale = self._scale * self._decay  # H, G and q decay (exactly for held Phi_f, V)
+        scale = self._scale * self._decay  # H, G and q decay
         if scale < RENORMALISE_BELOW:
             np.multiply(B, scale, B)
             scale = 1.0
         self._scale = scale
         root = math.sqrt(self._weight / scale)
-        self._root_item[()] = root
-        np.multiply(Phi_f, self._root, self._z_head)
-        self._z_items[self.n_rules] = root * V
+        if Phi_f_before is None:
+            self._root_item[()] = root
+            np.multiply(Phi_f, self._root, self._z_head)
+            self._z_items[self.n_rules] = root * V
+        else:
+            half = 0.5 * root
+            self._root_item[()] = half
+            np.add(Phi_f, Phi_f_before, self._z_head)
+            np.multiply(self._z_head, self._root, self._z_head)
+            self._z_items[self.n_rules] = half * (V + V_before)
         self._outer(self._z_row, self._rank_one)  # (c / scale) [Phi_f; V] [Phi_f; V]^T
         np.add(B, self._rank_one, B)
 
@@ -231,7 +268,8 @@ class FiniteTimeEstimator:
         return self.O
 
     def update(self, Phi: np.ndarray, r: float) -> None:
-        """Compute O, then advance W_hat by one Euler step of the selected law (31).
+        """Compute O, then advance W_hat by one step of the selected law (31), Adams-Bashforth
+        or Euler (the ``integrator``).
 
         Parameters
         ----------
@@ -264,7 +302,16 @@ class FiniteTimeEstimator:
                 c_W = 0.0
         _pack_coefficients(self._coefficient_bytes, 0, c_Phi, c_O, c_HO, c_W)
         W_hat = self._W_hat
-        self._combine(self._operands, self._increment)
+        if self.integrator == "euler":
+            self._combine(self._operands, self._increment)
+        else:  # h Gamma g_k into the row of this turn, then 3/2 of it - 1/2 of the other
+            turn = self._updates % 2
+            self._combine(self._operands, self._increments[turn])
+            if self._updates:
+                self._ab2_weights[turn](self._increments, self._increment)
+            else:
+                np.copyto(self._increment, self._increments[turn])
+            self._updates += 1
         np.add(W_hat, self._increment, W_hat)
         self._W_norm = None
         if self.W_max < math.inf:
@@ -297,7 +344,8 @@ class FiniteTimeEstimator:
                 "O": self._O_B * self._O_scale, "O_norm": self.O_norm,
                 "lambda_min_H": self.lambda_min_H,
                 "B": self._B.copy(), "scale": scale, "O_B": self._O_B.copy(),
-                "O_scale": self._O_scale}
+                "O_scale": self._O_scale, "W_hat_increments": self._increments.copy(),
+                "W_hat_updates": self._updates}
 
     def load_state_dict(self, state: dict) -> None:
         """Restore a state saved by :meth:`state_dict` (shapes must match). Without the
@@ -325,5 +373,11 @@ class FiniteTimeEstimator:
             self._O_B[...] = arrays["O"]
         self._W_hat[...] = arrays["W_hat"]
         self._W_norm = None
+        increments = np.asarray(state.get("W_hat_increments", np.zeros((2, n))), dtype=float)
+        if increments.shape != (2, n):
+            raise ValueError(f"The saved W_hat_increments has shape {increments.shape}; this "
+                             f"estimator needs {(2, n)}.")
+        self._increments[...] = increments
+        self._updates = int(state.get("W_hat_updates", 0))
         self.O_norm = float(state["O_norm"])
         self.lambda_min_H = float(state["lambda_min_H"])

@@ -27,11 +27,16 @@ One call of :meth:`AdaptiveSuspensionController.step` advances from :math:`t_k` 
 2. filters (26) from :math:`t_{k-1}` to :math:`t_k` with the samples :math:`k-1, k`
    (skipped at :math:`k = 0`, where all filters are at their initial value 0);
 3. :math:`\mathcal V_k` (28), then :math:`\mathcal H, \mathcal G` from :math:`t_{k-1}` to
-   :math:`t_k` with :math:`\Phi_{f,k}, \mathcal V_k` (skipped at :math:`k = 0`);
+   :math:`t_k` (skipped at :math:`k = 0`): by the midpoint rule, with the means of
+   :math:`\Phi_f, \mathcal V` at both ends of the step (``integrator = "ab2"``), or with
+   :math:`\Phi_{f,k}, \mathcal V_k` held (``"euler"``);
 4. :math:`\dot U_k` (24) with :math:`\hat W_k`; :math:`\mathcal O_k`, then
-   :math:`\hat W_{k+1}` by one explicit Euler step of (31) with projection;
-5. :math:`U_{k+1} = U_k + h\dot U_k` (23) -- exact for the held :math:`\dot U_k` -- clipped
-   to :math:`\pm U_{max}` (conditional integration: no wind-up while saturated).
+   :math:`\hat W_{k+1}` by one step of (31) with projection (Adams-Bashforth or Euler, see
+   :mod:`fmu_controller.adaptation`);
+5. :math:`U_{k+1} = U_k + h(\tfrac32\dot U_k - \tfrac12\dot U_{k-1})` (23), the two-step
+   Adams-Bashforth method (``"ab2"``; an Euler step at :math:`k = 0`), or
+   :math:`U_k + h\dot U_k` (``"euler"``), clipped to :math:`\pm U_{max}` (conditional
+   integration: no wind-up while saturated). U is linear over the step in both.
 
 The output after the step is :math:`U_{k+1}`, the force command for the step that starts at
 :math:`t_{k+1}`; it does not depend on the measurements at :math:`t_{k+1}` (no direct
@@ -45,6 +50,8 @@ import operator
 
 import numpy as np
 
+from .adaptation import AB2_NEW as _AB2_NEW
+from .adaptation import AB2_OLD as _AB2_OLD
 from .adaptation import FiniteTimeEstimator
 from .delay import OutputHistory
 from .errors import ControllerConfigurationError, ControllerDivergenceError, ControllerStepError
@@ -114,6 +121,7 @@ class AdaptiveSuspensionController:
         self._inv_kappa = 1.0 / float(params.kappa)
         self._compensate = params.delay_compensation
         self._U_max = float(params.U_max)
+        self._ab2 = self._midpoint = params.integrator == "ab2"  # (23); (28)
         fls_index = [FLS_INPUT_SIGNALS.index(s) for s in params.fls_inputs]
         self._fls_inputs = (operator.itemgetter(*fls_index) if len(fls_index) > 1
                             else lambda signals, i=fls_index[0]: (signals[i],))
@@ -289,16 +297,21 @@ class AdaptiveSuspensionController:
         else:  # Phi_f stays (0 after reset), but moves to its row for the next step
             np.copyto(Phi_f, Phi_f_before)
         V = (r - r_f) * inv_kappa - Ntilde_f - Udot_f * inv_m_s + S_f + r_f  # (28)
-        if k:
-            self._accumulate(Phi_f, V)                # (28), H and G to t_k
+        if k and self._midpoint:                      # (28), H and G to t_k
+            self._accumulate(Phi_f, V, Phi_f_before, self._V)  # midpoint rule
+        elif k:
+            self._accumulate(Phi_f, V)                # Phi_f, V held
 
         Udot = -m_s * (float(self._W_hat_dot(Phi)) + feedback * r)  # (24)
         self._update(Phi, r)                          # (31)-(32), W_hat to t_{k+1}
         if k % self.pe_check_steps == 0:
             self._refresh_lambda_min()
 
-        U_next = U + h * Udot                         # (23), exact for Udot held
-        Udot_applied, saturated = Udot, False
+        rate = Udot                                   # (23): Euler, exact for Udot held,
+        if k and self._ab2:                           # or Adams-Bashforth (U linear over
+            rate = _AB2_NEW * Udot + _AB2_OLD * self._Udot  # the step in both)
+        U_next = U + h * rate
+        Udot_applied, saturated = rate, False
         if U_next > U_max or U_next < -U_max:         # conditional integration
             U_next = math.copysign(U_max, U_next)
             Udot_applied, saturated = (U_next - U) / h, True

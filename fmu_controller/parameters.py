@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 from .errors import ControllerConfigurationError
 
-__all__ = ["ControllerParameters", "ADAPTIVE_LAWS", "FLS_INPUT_SIGNALS", "FILTER_HOLDS"]
+__all__ = ["ControllerParameters", "ADAPTIVE_LAWS", "FLS_INPUT_SIGNALS", "FILTER_HOLDS",
+           "INTEGRATORS"]
 
 ADAPTIVE_LAWS = ("ft", "emod", "sigma", "gradient", "frozen")
 """Names accepted by :attr:`ControllerParameters.law`."""
@@ -32,6 +33,11 @@ FLS_INPUT_SIGNALS = ("x1", "x2", "x2dot", "S", "Sdot")
 
 FILTER_HOLDS = ("foh", "zoh")
 """Discretisations of the kappa-filters (26), see :mod:`fmu_controller.filters`."""
+
+INTEGRATORS = ("ab2", "euler")
+"""Discretisations of the integral (23), the adaptive law (31) and H, G (28), see
+:mod:`fmu_controller.core`: second-order Adams-Bashforth (with the midpoint rule for H, G)
+or the first-order explicit Euler (with H, G for held inputs)."""
 
 PAPER_CENTRES = (-4.0, -3.0, 3.0, 4.0)
 """Centres per input of section IV."""
@@ -110,6 +116,10 @@ class ControllerParameters:
     filter_hold: str = "foh"
     """Discretisation of the filters (26) of r, Ntilde, S and Phi: "foh" (exact for inputs
     linear between samples, default) or "zoh" (exact for held inputs)."""
+    integrator: str = "ab2"
+    """Discretisation of U (23), W_hat (31) and H, G (28): "ab2" (second order: two-step
+    Adams-Bashforth for U and W_hat, the midpoint rule for H and G; default) or "euler"
+    (first order: explicit Euler, H and G for Phi_f and V held at their newest value)."""
 
     def __post_init__(self) -> None:
         # Accept lists for the tuple fields and keep the dataclass hashable; element types
@@ -180,6 +190,8 @@ class ControllerParameters:
         _check_choice(problems, "law", self.law, ADAPTIVE_LAWS, "the adaptive law")
         _check_choice(problems, "filter_hold", self.filter_hold, FILTER_HOLDS,
                       "the filter discretisation")
+        _check_choice(problems, "integrator", self.integrator, INTEGRATORS,
+                      "the discretisation of (23), (28) and (31)")
         if not isinstance(self.delay_compensation, bool):
             problems.append(f"Parameter delay_compensation = {self.delay_compensation!r} is "
                             "invalid: it must be True or False.")

@@ -94,6 +94,9 @@ _PARAMETERS = (
              "Interval between evaluations of lambda_min(H) (Remark 5), > 0", "s", min=0.0),
     Variable("filter_hold", "String", "parameter", _D.filter_hold,
              "Discretisation of the filters (26): foh or zoh"),
+    Variable("integrator", "String", "parameter", _D.integrator,
+             "Discretisation of U (23), W_hat (31) and H, G (28): ab2 (second order) or euler "
+             "(first order)"),
 )
 
 _INPUTS = (
@@ -181,7 +184,8 @@ class SuspensionController(TableSlave):
             fls_inputs=inputs, fls_centres=centres, fls_width=self.fls_width,
             fls_input_scaling=scaling, W_hat_initial=self.W_hat_initial, W_max=self.W_max,
             O_epsilon=self.O_epsilon, U_max=self.U_max if self.U_max > 0 else math.inf,
-            pe_check_interval=self.pe_check_interval, filter_hold=str(self.filter_hold))
+            pe_check_interval=self.pe_check_interval, filter_hold=str(self.filter_hold),
+            integrator=str(self.integrator))
         problems += params.validate()
         if problems:
             raise ControllerConfigurationError(problems)

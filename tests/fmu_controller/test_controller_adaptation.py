@@ -86,17 +86,20 @@ def test_guard_makes_leakage_vanish_at_O_equal_zero():
     np.testing.assert_array_equal(estimator.leakage(), np.zeros(4))
 
 
-def test_projection_keeps_weights_in_the_ball():
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+def test_projection_keeps_weights_in_the_ball(integrator):
     W_max = 5.0
     est = FiniteTimeEstimator(4, 1e-2, Gamma=100.0, L=0.0, ell=1.0, law="gradient",
-                              W_max=W_max)
+                              W_max=W_max, integrator=integrator)
     Phi = np.array([0.7, 0.1, 0.1, 0.1])
     for _ in range(200):
         est.update(Phi, 10.0)  # pushes outward along Phi without bound
         assert est.W_norm <= W_max * (1 + 1e-12)
     np.testing.assert_allclose(est.W_norm, W_max, rtol=1e-12)
     np.testing.assert_allclose(est.W_hat / W_max, Phi / np.linalg.norm(Phi), rtol=1e-9)
-    est.update(Phi, -10.0)  # inward: leaves the boundary at once
+    # Inward: leaves the boundary at once. (h Gamma = 1 is a huge step: with r = -10 the
+    # Adams-Bashforth step, 1.5 g_k - 0.5 g_k-1 = -20 Phi, would cross the ball.)
+    est.update(Phi, -1.0)
     assert est.W_norm < W_max * (1 - 1e-3)
     frozen = FiniteTimeEstimator(4, 1e-2, Gamma=100.0, L=0.0, ell=1.0, law="frozen",
                                  W_initial=np.ones(4))
@@ -115,7 +118,7 @@ def triangle(t, frequency):
     return (2 / math.pi) * math.asin(math.sin(2 * math.pi * frequency * t))
 
 
-def weight_error_history(law, L, Gamma=30.0, k_s=100.0, nu=5e-4):
+def weight_error_history(law, L, Gamma=30.0, k_s=100.0, nu=5e-4, integrator="ab2"):
     """Relative weight error |W - W_hat| / |W| along a noise-free regression.
 
     Two triangle-wave inputs sweep [-4.6, 4.6], a 16-rule lattice (centres -4, -3, 3, 4,
@@ -127,7 +130,7 @@ def weight_error_history(law, L, Gamma=30.0, k_s=100.0, nu=5e-4):
     n = basis.n_rules
     W = np.random.default_rng(1).normal(0.0, 10.0, n)
     est = FiniteTimeEstimator(n, STEP, Gamma=Gamma, L=L, ell=1.0, law=law, nu=nu,
-                              W_max=1e4)
+                              W_max=1e4, integrator=integrator)
     filt = lowpass_coefficients(1e-3, STEP, "foh")
     Phi_f, Phi_prev, r = np.zeros(n), np.zeros(n), 0.0
     decay = math.exp(-(k_s + 2) * STEP)
@@ -156,21 +159,23 @@ def time_to_reach(error, level):
     return below[0] * STEP if below.size else math.inf
 
 
-def test_finite_time_law_beats_gradient_and_e_modification():
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+def test_finite_time_law_beats_gradient_and_e_modification(integrator):
     """The property behind Theorem 2, on a problem where it must hold (PE, chi = 0).
 
     Measured (printed with pytest -s): at the paper's Gamma = 30, L = 0.01 the ft law is
     ahead of the gradient law at every checkpoint but nothing reaches 10 % error within
     60 s (the leakage gain Gamma L lambda(H) is small); with L = 1 the ft law reaches 10 %
-    in about 14 s and 1 % in about 21 s, then chatters at ~2e-4 (the discrete sliding
-    term), while gradient and e-modification are still near 80 %. Without noise the
-    e-modification leak vanishes with r, so e-mod is only slower, not biased, here.
+    in about 14 s and 1 % in about 21 s, then chatters at ~2e-4 with the Euler step and
+    ~3e-4 with Adams-Bashforth (the discrete sliding term), while gradient and
+    e-modification are still near 80 %. Without noise the e-modification leak vanishes
+    with r, so e-mod is only slower, not biased, here.
     """
-    runs = {"gradient": weight_error_history("gradient", 0.0),
-            "emod": weight_error_history("emod", 0.0),
-            "ft L=0.01": weight_error_history("ft", 0.01),
-            "ft L=1": weight_error_history("ft", 1.0)}
-    print(f"\nlambda_min(H) over the run (after 2 s) >= {runs['gradient'][1]:.3g} s")
+    runs = {"gradient": weight_error_history("gradient", 0.0, integrator=integrator),
+            "emod": weight_error_history("emod", 0.0, integrator=integrator),
+            "ft L=0.01": weight_error_history("ft", 0.01, integrator=integrator),
+            "ft L=1": weight_error_history("ft", 1.0, integrator=integrator)}
+    print(f"\n{integrator}: lambda_min(H) over the run (after 2 s) >= {runs['gradient'][1]:.3g} s")
     for name, (error, _) in runs.items():
         at = [error[round(t / STEP) - 1] for t in CHECKPOINTS]
         print(f"{name:10s} |W_tilde|/|W| at {CHECKPOINTS} s: "

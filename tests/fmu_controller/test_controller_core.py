@@ -69,7 +69,8 @@ def test_state_dict_contains_every_internal_quantity():
                 "S", "Sdot", "e_u", "U_tau", "r", "Ntilde", "V", "Udot", "Udot_applied",
                 "saturated", "Phi_f", "Phi", "H", "G", "V_energy", "W_hat", "O", "O_norm",
                 "lambda_min_H", "U_history", "U_history_head",
-                "B", "scale", "O_B", "O_scale"}  # the estimator's scaled H (adaptation.py)
+                "B", "scale", "O_B", "O_scale",  # the estimator's scaled H (adaptation.py)
+                "W_hat_increments", "W_hat_updates"}  # its Adams-Bashforth history
     assert set(state) == expected
     assert state["H"].shape == (64, 64) and state["U_history"].shape == (42,)
     state["W_hat"][:] = 99.0  # a copy, not a view
@@ -142,17 +143,24 @@ def test_without_compensation_e_u_is_zero():
                                    rtol=1e-13)
 
 
-def test_output_is_the_integral_of_24():
-    """U(t_{k+1}) = U(t_k) + h Udot_k, Udot = -m_s (W_hat^T Phi + (k_s + 1) r)."""
-    params = ControllerParameters(fls_width=0.1)
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+def test_output_is_the_integral_of_24(integrator):
+    """Udot = -m_s (W_hat^T Phi + (k_s + 1) r), and U(t_{k+1}) = U(t_k) + h Udot_k (Euler)
+    or U(t_k) + h (3/2 Udot_k - 1/2 Udot_k-1) (Adams-Bashforth, an Euler step from t_0);
+    the slope integrated is Udot_applied."""
+    params = ControllerParameters(fls_width=0.1, integrator=integrator)
     ctrl = AdaptiveSuspensionController(params, H)
+    previous = None
     for k in range(200):
         U, W_hat = ctrl.U, ctrl.W_hat.copy()
         ctrl.step(*measurements(k))
         Udot = -params.m_s_nominal * (W_hat @ ctrl.Phi + (params.k_s + 1) * ctrl.r)
         np.testing.assert_allclose(ctrl.Udot, Udot, rtol=1e-12)
-        np.testing.assert_allclose(ctrl.U, U + H * Udot, rtol=1e-12, atol=1e-9)
+        slope = Udot if integrator == "euler" or previous is None else 1.5 * Udot - 0.5 * previous
+        np.testing.assert_allclose(ctrl.U, U + H * slope, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(ctrl.Udot_applied, slope, rtol=1e-12)
         assert ctrl.time == pytest.approx((k + 1) * H, rel=1e-15)
+        previous = Udot
 
 
 def test_step_size_must_match_and_measurements_must_be_finite():
@@ -175,18 +183,21 @@ def test_divergence_is_reported():
         ctrl.step(0.0, 0.0, 1e305)
 
 
-def test_saturation_with_anti_windup():
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+def test_saturation_with_anti_windup(integrator):
     U_max = 50.0
-    ctrl = AdaptiveSuspensionController(ControllerParameters(U_max=U_max, law="frozen",
-                                                             delay_compensation=False), H)
-    for _ in range(100):  # r > 0 drives U negative until the limit
-        ctrl.step(0.01, 0.0, 0.0)
+    ctrl = AdaptiveSuspensionController(ControllerParameters(
+        U_max=U_max, law="frozen", delay_compensation=False, integrator=integrator), H)
+    for _ in range(100):  # r > 0 drives U negative until the limit (6 N a step)
+        ctrl.step(0.001, 0.0, 0.0)
         assert abs(ctrl.U) <= U_max
     assert ctrl.U == -U_max and ctrl.saturated and ctrl.Udot_applied == 0.0
-    ctrl.step(-0.01, 0.0, 0.0)  # reversed error: leaves the limit in the very next step
+    pushing = ctrl.Udot
+    ctrl.step(-0.001, 0.0, 0.0)  # reversed error: leaves the limit in the very next step
     assert not ctrl.saturated
-    np.testing.assert_allclose(ctrl.U, -U_max + H * ctrl.Udot, rtol=1e-12)
-    assert ctrl.U > -U_max
+    slope = ctrl.Udot if integrator == "euler" else 1.5 * ctrl.Udot - 0.5 * pushing
+    np.testing.assert_allclose(ctrl.U, -U_max + H * slope, rtol=1e-12)
+    assert -U_max < ctrl.U < U_max
 
 
 def test_replay_records_what_the_controller_reports():

@@ -1,4 +1,5 @@
-"""Convergence of the sampled-data controller as the step h shrinks."""
+"""Convergence of the sampled-data controller, open loop on a fixed smooth measurement, as
+the step h shrinks: first order with the "euler" integrator, second order with "ab2"."""
 
 import math
 
@@ -33,15 +34,18 @@ def run(params, h):
     return np.array(U), ctrl.W_hat.copy(), ctrl.r_f
 
 
+@pytest.mark.parametrize("integrator, order", [("euler", 1.0), ("ab2", 2.0)])
 @pytest.mark.parametrize("label, params", [
     ("paper defaults (width 80)", ControllerParameters()),
     ("inputs scaled to the lattice, ft L=1", ControllerParameters(**SCALED, L=1.0)),
     ("inputs scaled to the lattice, zoh filters", ControllerParameters(**SCALED,
                                                                         filter_hold="zoh")),
 ])
-def test_outputs_converge_at_first_order(label, params):
-    """U is integrated by explicit Euler from held measurements, so the output converges at
-    first order; W_hat converges at least as fast (measured: faster with "foh")."""
+def test_outputs_converge_at_the_integrators_order(label, params, integrator, order):
+    """U is integrated from measurements given at the step instants: by explicit Euler the
+    output converges at first order, by Adams-Bashforth (with the FOH filters and the
+    midpoint rule for H, G) at second order; W_hat converges as well."""
+    params = params.replace(integrator=integrator)
     results = [run(params, h) for h in STEPS]
     U_fine, W_fine, _ = results[-1]
     scale_U, scale_W = np.abs(U_fine).max(), max(np.abs(W_fine).max(), 1e-12)
@@ -49,12 +53,12 @@ def test_outputs_converge_at_first_order(label, params):
     to_finest_W = [np.abs(W - W_fine).max() / scale_W for _, W, _ in results[:-1]]
     successive = [np.abs(a[0] - b[0]).max() / scale_U for a, b in zip(results, results[1:])]
     orders = [math.log2(a / b) for a, b in zip(successive, successive[1:])]
-    print(f"\n{label}: max|U| = {scale_U:.4g} N; relative difference to h = 0.25 ms: U "
-          + ", ".join(f"{d:.3g}" for d in to_finest_U) + "; W_hat "
+    print(f"\n{label}, {integrator}: max|U| = {scale_U:.4g} N; relative difference to "
+          f"h = 0.25 ms: U " + ", ".join(f"{d:.3g}" for d in to_finest_U) + "; W_hat "
           + ", ".join(f"{d:.3g}" for d in to_finest_W)
           + " (h = 2, 1, 0.5 ms); observed order from successive halvings: "
           + ", ".join(f"{p:.2f}" for p in orders))
     assert to_finest_U[0] > to_finest_U[1] > to_finest_U[2]
     assert to_finest_W[0] > to_finest_W[1] > to_finest_W[2]
-    assert all(p > 0.8 for p in orders) and 0.8 < orders[-1] < 1.3  # first order in h
-    assert to_finest_U[1] < 0.05  # 1 ms is within a few percent of the converged output
+    assert all(p > order - 0.2 for p in orders) and abs(orders[-1] - order) < 0.3
+    assert to_finest_U[1] < (0.05 if order == 1.0 else 0.005)  # at 1 ms
