@@ -10,6 +10,17 @@ interpolation of the samples otherwise (for a signal with bounded second
 derivative the error is at most :math:`h^2 \max|\ddot u| / 8`). The history
 before the first sample is ``initial_value``.
 
+:meth:`DelayLine.push_ramp` returns with it the slope of the delayed signal over
+the coming step,
+
+.. math::  \frac{u(t_{k+1} - d) - u(t_k - d)}{h}, \qquad
+    u(t_{k+1} - d) = (1 - f)\, u_{k-n+1} + f\, u_{k-n},
+
+which the line already holds when :math:`d \ge h` (:math:`n \ge 1`: the newest
+sample it needs is :math:`u_k`), so that a receiver can follow the straight line
+between the delayed samples instead of holding one over the step; for
+:math:`d < h` the end value is not known yet and the slope is 0 (a hold).
+
 The one home of the delay arithmetic: :func:`split_delay` (whole steps and fraction,
 with the tolerance for a whole number of steps) serves :class:`DelayLine`, used by the
 co-simulation master (:class:`cosim.engine.delay.DelayBuffer`) and by the ``InputDelay``
@@ -76,6 +87,33 @@ class DelayLine:
         """Forget all history (``initial_value`` before the first sample)."""
         self._ring = [self.initial_value] * self._size
         self._count = 0
+
+    @property
+    def ramps(self) -> bool:
+        """True when :meth:`push_ramp` knows the slope over the coming step (d >= h)."""
+        return self.whole_steps >= 1
+
+    def push_ramp(self, value: float) -> tuple[float, float]:
+        """Append :math:`u_k`; return :math:`u(t_k - d)` (bitwise what :meth:`push`
+        returns) and the slope of the delayed signal over :math:`[t_k, t_{k+1}]`, 0 when
+        :math:`d < h` (see the module docstring)."""
+        k, size, n, init = self._count, self._size, self.whole_steps, self.initial_value
+        ring = self._ring
+        ring[k % size] = value
+        self._count = k + 1
+        a = ring[(k - n) % size] if k >= n else init  # u_{k-n}
+        if n == 0:
+            if self.fraction == 0.0:
+                return a, 0.0
+            b = ring[(k - 1) % size] if k >= 1 else init
+            return (1.0 - self.fraction) * a + self.fraction * b, 0.0
+        ahead = ring[(k - n + 1) % size] if k >= n - 1 else init  # u_{k-n+1}
+        if self.fraction == 0.0:
+            return a, (ahead - a) / self.step
+        f = self.fraction
+        b = ring[(k - n - 1) % size] if k >= n + 1 else init  # u_{k-n-1}
+        delayed = (1.0 - f) * a + f * b
+        return delayed, ((1.0 - f) * ahead + f * a - delayed) / self.step
 
     def push(self, value: float) -> float:
         """Append :math:`u_k` and return the delayed value :math:`u(t_k - d)`."""

@@ -7,15 +7,16 @@ U(t_k+1), the command for the next step; the diagnostic outputs are the
 values computed during the step just taken. No output depends on the inputs
 set after the step (no direct feedthrough).
 
-Delay compensation and the coupling step. In a co-simulation the plant's
-acceleration output at t_k is the result of its last step, which applied the
-force of that step: the force commanded at t_j appears in the measured
-acceleration at t_j + tau + h, one communication step after it reaches the
-plant. The compensator (14) therefore uses the delay
-``tau_nominal + coupling_delay_steps * h``; ``coupling_delay_steps = 1``
-(default) is right for any FMI master that reads the plant's outputs after its
-step; 0 is right when the acceleration is measured at the same instant the
-delayed force is applied (a continuous-time or Gauss-Seidel set-up).
+Delay compensation and the coupling step. The plant's acceleration output at
+t_k is the result of its last step, evaluated with the force at the end of that
+step. The compensator (14) therefore uses the delay
+``tau_nominal + coupling_delay_steps * h``: ``coupling_delay_steps = 1``
+(default) is right when the force is held over each step and the plant is read
+after its step (the force commanded at t_j then appears in the measured
+acceleration at t_j + tau + h); 0 when the plant receives the delayed force as a
+straight line over each step, whose end value is U(t_k - tau) (the project's
+master and SSP export, which set it), or when the acceleration is measured at
+the instant the delayed force is applied.
 """
 
 from __future__ import annotations
@@ -62,9 +63,10 @@ _PARAMETERS = (
     Variable("tau_nominal", "Real", "parameter", _D.tau_nominal,
              "Nominal actuator input delay of the compensator (14), >= 0", "s", min=0.0),
     Variable("coupling_delay_steps", "Integer", "parameter", 1,
-             "Communication steps between the force reaching the plant and its appearance in "
-             "the acceleration input, added to tau_nominal in (14) (1 for an FMI master that "
-             "reads plant outputs after its step), >= 0"),
+             "Communication steps by which the force in the acceleration input lags the delayed "
+             "command, added to tau_nominal in (14): 1 when the plant holds the force over a "
+             "step and is read after it, 0 when it receives the force as a line over the step "
+             "(the project's master sets it), >= 0"),
     Variable("law", "String", "parameter", _D.law,
              "Adaptive law: ft (31)-(32), emod, sigma, gradient or frozen"),
     Variable("delay_compensation", "Boolean", "parameter", _D.delay_compensation,

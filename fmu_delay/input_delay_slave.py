@@ -6,8 +6,12 @@ and leaves the output U(t_k+1 - tau). Without direct feedthrough the output at
 t_k+1 can only use inputs up to t_k -- the step that every FMU boundary costs
 under a Jacobi master -- so the line delays its samples by tau - coupling_steps*h
 (see :mod:`fmu_delay.compensation`), and the FMU connected to the output receives
-U(t - tau) at every communication point t. Before the first step the output is
-``initial_output``, the history before t0.
+U(t - tau) at every communication point t. With it, ``u_delayed_rate`` is the slope of
+the delayed signal over the coming step, (U(t_k+1 - tau) - U(t_k - tau))/h, which the
+line holds when its own delay is at least one step (tau >= (coupling_steps + 1)*h; 0
+otherwise, a hold): a plant with a rate input then follows the straight line between the
+delayed samples, as the project's master feeds it. Before the first step the outputs are
+``initial_output`` and 0, the history before t0.
 """
 
 from __future__ import annotations
@@ -40,6 +44,9 @@ _OUTPUTS = (
     Variable("u_delayed", "Real", "output", None,
              "Delayed signal U(t_k - tau) at the communication point t_k, for the step that "
              "starts there", "N"),
+    Variable("u_delayed_rate", "Real", "output", None,
+             "Slope of the delayed signal over the step that starts at t_k, (U(t_k+1 - tau) - "
+             "U(t_k - tau))/h; 0 when tau < (coupling_steps + 1)*h", "N/s"),
 )
 
 
@@ -59,6 +66,7 @@ class InputDelay(TableSlave):
         self._check()
         self.core = None  # built at the first step, when the step size is known
         self.u_delayed = float(self.initial_output)
+        self.u_delayed_rate = 0.0
 
     def initialize_core_only(self) -> None:
         self._check()
@@ -95,7 +103,7 @@ class InputDelay(TableSlave):
             self.refuse(f"doStep with step size {step_size!r} s after steps of "
                         f"{self.core.step!r} s; the delay line needs a fixed step "
                         f"(canHandleVariableCommunicationStepSize = false).")
-        self.u_delayed = self.core.push(float(self.u))
+        self.u_delayed, self.u_delayed_rate = self.core.push_ramp(float(self.u))
         return True
 
     def core_state(self) -> dict:

@@ -5,8 +5,8 @@ array whose row ``i`` is the result row of :math:`t_k`, laid out by :class:`Bloc
 The FMUs read their inputs from, and write their outputs into, that array through the
 raw FMI functions (:class:`~cosim.engine.fmu_instance.RealPort`): ``fmi2GetReal`` of the
 plant after step ``k`` fills the plant columns of row ``i + 1``, the controller's sensor
-inputs are those columns, the plant's road and delayed force are three adjacent columns
-of row ``i``. The road, the time column and an open-loop command are computed for a
+inputs are those columns, the plant's road and delayed force (its value and its rate over
+the step) are four adjacent columns of row ``i``. The road, the time column and an open-loop command are computed for a
 whole block at once (:meth:`Loop.prepare`); :meth:`Loop.step_block` is the hot loop;
 :meth:`Loop.hand_on` passes the finished rows to the recorder and ends the result at the
 first non-finite plant output or command, exactly where a check at every step would, or
@@ -50,7 +50,8 @@ class BlockLayout:
 
     @property
     def road(self) -> int:
-        """``road_height``; ``road_velocity`` and ``actuator_force_delayed`` follow."""
+        """``road_height``; ``road_velocity``, ``actuator_force_delayed`` and
+        ``actuator_force_delayed_rate`` follow (the plant's four inputs)."""
         return self.plant + self.n_plant
 
     @property
@@ -59,7 +60,7 @@ class BlockLayout:
 
     @property
     def force(self) -> int:
-        return self.delayed + 1
+        return self.delayed + 2
 
     @property
     def next(self) -> int:
@@ -175,10 +176,11 @@ class Loop:
         next command and the next plant outputs."""
         exp, lay, cell = self.experiment, self.layout, self.cell
         h, t0, n_steps, limit = exp.step, exp.start_time, self.n_steps, exp.divergence_limit
-        push = self.buffer.push
+        buffer = self.buffer
+        push = buffer.push_ramp if buffer.linear else buffer.push_force
         width, row_bytes, base = lay.width, 8 * lay.width, self.block.ctypes.data
         X1, STROKE = lay.plant + lay.i_x1, lay.plant + lay.i_stroke
-        DELAYED, FORCE, NEXT = lay.delayed, lay.force, lay.next
+        DELAYED, RATE, FORCE, NEXT = lay.delayed, lay.delayed + 1, lay.force, lay.next
         plant = state.plant
         p_set, p_step, p_get = plant.set_raw, plant.step_raw, plant.get_raw
         p_comp, p_vr_in, p_n_in, p_vr_out, p_n_out = (plant.component, plant.vr_in, plant.n_in,
@@ -211,7 +213,7 @@ class Loop:
                 if not (abs(cell[j + X1]) <= limit and abs(cell[j + STROKE]) <= limit):
                     state.rows, state.stop = i + 1, Stop.DIVERGED
                     return False
-                cell[j + DELAYED] = push(command)
+                cell[j + DELAYED], cell[j + RATE] = push(command)
                 if k == n_steps:
                     state.rows = i + 1
                     return True
@@ -278,6 +280,6 @@ class Loop:
             last[lay.next:] = math.nan  # no step of the controller belongs to this row
             last[lay.road + 1] = math.nan
             if stop is not Stop.ROAD:
-                last[lay.delayed] = math.nan
+                last[lay.delayed:lay.delayed + 2] = math.nan
         recorder.extend(data[:n, lay.visible])
         state.rows = 0

@@ -8,8 +8,11 @@ At every communication point :math:`t_k` the master
    :math:`U(t_k)` (both the results of the previous step, or of the
    initialisation for :math:`k = 0`);
 2. pushes :math:`U(t_k)` into the delay buffer and sets the plant's
-   ``actuator_force`` to :math:`U(t_k - \tau)`, its road inputs to the road
-   over :math:`[t_k, t_{k+1}]` (:mod:`cosim.roads`);
+   ``actuator_force`` to :math:`U(t_k - \tau)` and ``actuator_force_rate`` to
+   the slope of the delayed command over :math:`[t_k, t_{k+1}]` (0 when
+   :math:`\tau < h`, or with ``force_interpolation="hold"``: see
+   :mod:`cosim.engine.delay`), its road inputs to the road over
+   :math:`[t_k, t_{k+1}]` (:mod:`cosim.roads`);
 3. sets the controller's sensor inputs to :math:`y(t_k)`;
 4. steps both FMUs from :math:`t_k` to :math:`t_{k+1}`.
 
@@ -20,10 +23,18 @@ state: it does not depend on the inputs set for the coming step (the model
 description declares no dependency). :math:`U(t_k)` is therefore available
 at :math:`t_k` without a further step, and the plant receives exactly
 :math:`U(t_k - \tau)`: the coupling adds no step of its own to the
-actuator path, and the effective input delay equals :math:`\tau`. What
-remains is what any sampled-data controller has: inputs are held over a step
-(zero-order hold), the controller sees :math:`y(t_k)` during
-:math:`[t_k, t_{k+1})`.
+actuator path, and the effective input delay equals :math:`\tau`. For
+:math:`\tau \ge h` the buffer already holds :math:`U(t_{k+1} - \tau)`, and the
+plant receives the delayed command as the straight line between the samples
+(second order in :math:`h`) instead of holding it over the step (first
+order). What remains is what any sampled-data controller has: the controller
+sees :math:`y(t_k)` during :math:`[t_k, t_{k+1})`.
+
+The plant's acceleration at :math:`t_k` then contains the force at the end of
+the line, :math:`U(t_k - \tau)`, or with a hold that of the step before,
+:math:`U(t_{k-1} - \tau)`; the master sets the controller's
+``coupling_delay_steps`` to match (0 or 1, :func:`cosim.engine.delay.coupling_steps_for`)
+unless the controller's parameters give it.
 
 A controller whose force output depends directly on its inputs would need
 its output read after its step, one step late; the master refuses such an
@@ -32,7 +43,8 @@ FMU rather than silently adding a step (see :func:`check_no_feedthrough`).
 Recorded signals
 ----------------
 Row :math:`k` of the result holds the plant outputs at :math:`t_k`, the road
-and forces applied over :math:`[t_k, t_{k+1})`, and the controller's
+and forces applied over :math:`[t_k, t_{k+1})` (the delayed force and its
+rate), and the controller's
 diagnostic outputs of that step (read after it, recorded at its start). The
 last row, at the stop time, has the final plant outputs and command; the
 controller's step diagnostics there are NaN (no step follows).
@@ -58,7 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.engine.delay import DelayBuffer
+from cosim.engine.delay import DelayBuffer, coupling_steps_for
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
 from cosim.engine.fmu_instance import FMUInstance
 from cosim.engine.loop import BLOCK_ROWS, BlockLayout, Loop, LoopState
@@ -67,7 +79,8 @@ from cosim.engine.results import SimulationResult
 from cosim.errors import ConfigurationError, FMUStepError
 from cosim.metrics import MetricsAccumulator
 
-__all__ = ["DELAYED_CONNECTION", "MASTER_UNITS", "ROAD_INPUTS", "SENSOR_CONNECTIONS",
+__all__ = ["COUPLING_PARAMETER", "DELAYED_CONNECTION", "DELAYED_RATE_INPUT", "MASTER_UNITS",
+           "ROAD_INPUTS", "SENSOR_CONNECTIONS",
            "check_no_feedthrough", "run"]
 
 logger = logging.getLogger(__name__)
@@ -80,12 +93,16 @@ SENSOR_CONNECTIONS = (
 )
 #: The delayed connection: controller command -> delay buffer -> plant.
 DELAYED_CONNECTION = ("controller.actuator_force", "plant.actuator_force")
+#: The plant input of the delayed force's rate over a step (from the delay buffer).
+DELAYED_RATE_INPUT = "plant.actuator_force_rate"
+#: The controller parameter the master sets to what the plant's acceleration contains.
+COUPLING_PARAMETER = "coupling_delay_steps"
 #: Plant inputs written from the road.
 ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
 
 #: Units of the master's own columns.
 MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
-                "actuator_force": "N"}
+                "actuator_force_delayed_rate": "N/s", "actuator_force": "N"}
 
 
 def check_no_feedthrough(instance: FMUInstance, output: str) -> None:
@@ -112,7 +129,7 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         controller: ControllerFMU | ForceCommand | None = None,
         plant_parameters: dict | None = None, csv_path: str | Path | None = None,
         keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
-        block_rows: int = BLOCK_ROWS) -> SimulationResult:
+        block_rows: int = BLOCK_ROWS, force_interpolation: str = "linear") -> SimulationResult:
     """Run one closed-loop (or open-loop) co-simulation.
 
     Parameters
@@ -135,6 +152,9 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         ``W_hat[i]`` included; reading fewer makes each step cheaper).
     block_rows : int
         Communication points stepped per block (the result does not depend on it).
+    force_interpolation : str
+        How the plant receives the delayed force over a step, "linear" or "hold"
+        (:data:`cosim.engine.delay.FORCE_INTERPOLATIONS`).
 
     Returns
     -------
@@ -146,7 +166,7 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
     """
     n_steps = experiment.check()
     controller = controller if controller is not None else ForceCommand.passive()
-    buffer = DelayBuffer(experiment.delay, experiment.step)
+    buffer = DelayBuffer(experiment.delay, experiment.step, force_interpolation)
     instances: list[FMUInstance] = []
     try:
         plant = FMUInstance(plant_fmu, "plant")
@@ -175,7 +195,8 @@ class _Wiring:
         # The sensed outputs first: the controller reads them as one run of columns.
         self.plant_out_names = sensors + [n for n in plant.names_with("output")
                                           if n not in sensors]
-        self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1])]
+        self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1]),
+                             _local(DELAYED_RATE_INPUT)]
         plant.value_references(self.plant_inputs)  # a missing variable is refused here
         self.diag_names: list[str] = []
         if ctrl is not None:
@@ -243,7 +264,11 @@ def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
         state.plant.component, state.plant.vr_out, state.plant.n_out,
         ctypes.c_void_p(loop.block.ctypes.data + 8 * loop.layout.plant)), t0)
     if ctrl is not None:
-        ctrl.initialize(t0, exp.stop_time, controller.parameters)
+        parameters = controller.parameters
+        if COUPLING_PARAMETER in ctrl.names_with("parameter"):
+            parameters = {COUPLING_PARAMETER: coupling_steps_for(loop.buffer.linear),
+                          **parameters}
+        ctrl.initialize(t0, exp.stop_time, parameters)
         state.ctrl = ctrl.real_port(wiring.ctrl_inputs, wiring.ctrl_outputs, h)
         state.command = state.ctrl.get(t0)[0]
 

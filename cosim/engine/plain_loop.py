@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from cosim.engine.delay import DelayBuffer
+from cosim.engine.delay import DelayBuffer, coupling_steps_for
 from cosim.engine.experiment import Experiment
 from fmu_controller.core import AdaptiveSuspensionController
 from fmu_controller.parameters import ControllerParameters
@@ -19,23 +19,29 @@ from fmu_plant.quarter_car import OUTPUT_NAMES, QuarterCar, QuarterCarParameters
 
 
 def run_plain(experiment: Experiment, controller: ControllerParameters | None,
-              plant: QuarterCarParameters | None = None, coupling_delay_steps: int = 1) -> dict:
+              plant: QuarterCarParameters | None = None, coupling_delay_steps: int | None = None,
+              force_interpolation: str = "linear") -> dict:
     """Run the loop of :mod:`cosim.engine.master` on the cores; return ``{name: array}``.
 
-    ``controller=None`` is the passive suspension. The controller's compensator
-    delay is ``tau_nominal + coupling_delay_steps * h``, as in the FMU.
-    Columns: ``time``, the plant outputs, ``actuator_force`` and
-    ``actuator_force_delayed`` (the same meaning as in the master's result).
+    ``controller=None`` is the passive suspension. The force reaches the plant as in the
+    master (``force_interpolation``, :mod:`cosim.engine.delay`), and the controller's
+    compensator delay is ``tau_nominal + coupling_delay_steps * h``, by default the steps
+    the master gives the controller FMU (0 when the plant receives the force as a line,
+    1 when held). Columns: ``time``, the plant outputs, ``actuator_force``,
+    ``actuator_force_delayed`` and ``actuator_force_delayed_rate`` (the same meaning as in
+    the master's result).
     """
     n = experiment.check()
     h, t0 = experiment.step, experiment.start_time
+    buffer = DelayBuffer(experiment.delay, h, force_interpolation)
+    if coupling_delay_steps is None:
+        coupling_delay_steps = coupling_steps_for(buffer.linear)
     car = QuarterCar(plant or QuarterCarParameters())
     ctrl = None
     if controller is not None:
         ctrl = AdaptiveSuspensionController(
             dataclasses.replace(controller, tau_nominal=controller.tau_nominal
                                 + coupling_delay_steps * h), step_size=h, start_time=t0)
-    buffer = DelayBuffer(experiment.delay, h)
     z = np.asarray(experiment.road.height(t0 + np.arange(n + 1) * h), dtype=float).tolist()
     car.road_height = z[0]
     car.road_velocity = (z[1] - z[0]) / h  # the inputs of the first step
@@ -45,11 +51,11 @@ def run_plain(experiment: Experiment, controller: ControllerParameters | None,
     records = []
     command = 0.0
     for k in range(n + 1):
-        delayed = buffer.push(command)
-        records.append((*y, command, delayed))
+        delayed, rate = buffer.push_force(command)
+        records.append((*y, command, delayed, rate))
         if k == n:
             break
-        car.force, car.road_height = delayed, z[k]
+        car.force, car.force_rate, car.road_height = delayed, rate, z[k]
         car.road_velocity = (z[k + 1] - z[k]) / h
         car.advance(h)
         if ctrl is not None:
@@ -57,6 +63,8 @@ def run_plain(experiment: Experiment, controller: ControllerParameters | None,
         y = car.output_values()
     rows = np.array(records, dtype=float)
     out = {"time": t0 + np.arange(n + 1) * h}
-    out.update({name: rows[:, i] for i, name in enumerate([*OUTPUT_NAMES, "actuator_force",
-                                                            "actuator_force_delayed"])})
+    out.update({name: rows[:, i] for i, name in enumerate([
+        *OUTPUT_NAMES, "actuator_force", "actuator_force_delayed",
+        "actuator_force_delayed_rate"])})
     return out
+

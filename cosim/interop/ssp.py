@@ -15,7 +15,8 @@ component      FMU                     role
 
 and the connections of the project's master (:mod:`cosim.engine.master`): the road
 into the plant, the sensors x1, x2, dx2/dt into the controller, and the force
-command through the delay into the plant. Every parameter of every FMU is
+command through the delay into the plant, with the slope of the delayed force over
+the coming step into the plant's ``actuator_force_rate``. Every parameter of every FMU is
 written into one inline parameter set per component, named
 :data:`PARAMETER_SET`; the ``DefaultExperiment`` carries start and stop time and
 an Open Simulation Platform annotation with the fixed step.
@@ -28,7 +29,12 @@ U(t_k) and the plant's y(t_k) are states (no direct feedthrough), the road
 player outputs z_r(t_k) and the slope over [t_k, t_k+1] at t_k, and the delay
 FMU outputs U(t_k - tau) at t_k because it delays its samples by tau - h (its
 output at t_k can only use inputs up to t_k-1). Every input is therefore the
-value the project's master sets, and the loop delay is still tau.
+value the project's master sets, and the loop delay is still tau. The delay FMU's
+``u_delayed_rate`` at t_k is the slope over [t_k, t_k+1] whenever its own line
+(tau - h) is at least a step (tau >= 2h), so the plant receives the force as the
+master gives it, a straight line over every step, and the controller's
+``coupling_delay_steps`` is set to 0 to match (1 for tau < 2h, where the force is
+held).
 
 The prefixes ``ssd:``, ``ssc:``, ``ssv:`` are the ones Ecos and libcosim
 expect literally (they do not resolve XML namespaces).
@@ -48,8 +54,11 @@ from fmpy import read_model_description
 
 from cosim.build.fmus import build_fmu
 from cosim.build.model_description import UNIT_BASE_EXPONENTS, xml_value
+from cosim.engine.delay import coupling_steps_for
 from cosim.errors import ConfigurationError
 from cosim.roads import BumpRoad, FlatRoad
+from fmu_common.delay_line import DelayConfigurationError, DelayLine
+from fmu_delay.compensation import compensated_delay
 from fmu_road.road_profile import ROADS
 
 NS = {
@@ -75,10 +84,13 @@ CONNECTIONS = (
     ("road", "road_velocity", "plant", "road_velocity"),
     ("controller", "actuator_force", "delay", "u"),
     ("delay", "u_delayed", "plant", "actuator_force"),
+    ("delay", "u_delayed_rate", "plant", "actuator_force_rate"),
     ("plant", "body_displacement", "controller", "body_displacement"),
     ("plant", "body_velocity", "controller", "body_velocity"),
     ("plant", "body_acceleration", "controller", "body_acceleration"),
 )
+#: The steps the master adds at the delay FMU's boundary (Jacobi: one).
+DELAY_COUPLING_STEPS = 1
 #: Outputs exposed as connectors besides the connected ones (so importers record them).
 EXTRA_OUTPUTS = {"plant": ("wheel_displacement", "wheel_velocity", "suspension_stroke",
                            "tire_force", "tire_load_ratio")}
@@ -121,7 +133,8 @@ def loop_spec(experiment, controller_parameters: dict | None = None,
     sampled at the communication points :math:`t_0 + k h`, :math:`k = 0 \\dots n + 1`,
     into a table, so that the player returns exactly the master's samples.
     The controller's ``tau_nominal`` defaults to the experiment's delay, as in
-    :func:`cosim.engine.controllers.make_controller`.
+    :func:`cosim.engine.controllers.make_controller`, and its ``coupling_delay_steps`` to
+    what the plant's acceleration then contains (:func:`delay_ramps`).
     """
     n = experiment.check()
     road = experiment.road
@@ -137,16 +150,27 @@ def loop_spec(experiment, controller_parameters: dict | None = None,
         table = (times, np.asarray(road.height(times), float))
         road_parameters = {"road": ROADS.index("table")}  # table: the default ROAD_TABLE
     road_parameters["step_size"] = float(h)
-    controller = {"tau_nominal": float(experiment.delay), **(controller_parameters or {})}
+    controller = {"tau_nominal": float(experiment.delay),
+                  "coupling_delay_steps": coupling_steps_for(delay_ramps(experiment.delay, h)),
+                  **(controller_parameters or {})}
     return LoopSpec(start_time=t0, stop_time=experiment.stop_time, step=h,
                     delay=experiment.delay, road_parameters=road_parameters,
                     controller_parameters=controller,
                     plant_parameters=dict(plant_parameters or {}), road_table=table)
 
 
+def delay_ramps(delay: float, step: float) -> bool:
+    """True when the delay FMU's line, tau - h, knows the slope over the coming step
+    (tau >= 2h): the plant then receives the force as a line (see the module docstring)."""
+    try:
+        return DelayLine(compensated_delay(delay, step, DELAY_COUPLING_STEPS), step).ramps
+    except DelayConfigurationError:  # tau < h: the delay FMU refuses it at its first step
+        return False
+
+
 def _component_parameters(spec: LoopSpec) -> dict[str, dict]:
     return {"road": spec.road_parameters, "controller": spec.controller_parameters,
-            "delay": {"delay": float(spec.delay), "coupling_steps": 1},
+            "delay": {"delay": float(spec.delay), "coupling_steps": DELAY_COUPLING_STEPS},
             "plant": spec.plant_parameters}
 
 

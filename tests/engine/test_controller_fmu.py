@@ -86,23 +86,37 @@ def test_diagnostics_are_recorded(plant_fmu, controller_fmu):
                                rtol=1e-12)
 
 
-@pytest.mark.parametrize("steps", [0, 1])
+@pytest.mark.parametrize("interpolation,steps,exact,delay", [
+    ("linear", None, True, 0.04), ("linear", 0, True, 0.04), ("linear", 1, False, 0.04),
+    ("hold", None, True, 0.04), ("hold", 1, True, 0.04), ("hold", 0, False, 0.04),
+    ("linear", None, True, 0.0123), ("hold", None, True, 0.0123)])
 def test_the_compensator_removes_exactly_the_force_in_the_measured_acceleration(
-        plant_fmu, controller_fmu, steps):
-    """The plant's acceleration at t_k holds the force applied over [t_k-1, t_k), i.e.
-    actuator_force_delayed[k-1]. With coupling_delay_steps = 1 (the default) e_u (14) uses
-    exactly that sample, so r = Sdot + Lambda S + e_u carries U(t_k)/m_s and no delayed force:
-    the predictor is exact at the sample level. With 0 it is off by one step."""
-    experiment = Experiment(road=BumpRoad(), stop_time=1.0, step=1e-3, delay=0.04)
-    result = run(plant_fmu, experiment, controller=ControllerFMU(
-        controller_fmu, {"coupling_delay_steps": steps, "tau_nominal": 0.04}))
+        plant_fmu, controller_fmu, interpolation, steps, exact, delay):
+    """With an exact compensator r = Sdot + Lambda S + e_u (15) carries U(t_k)/m_s and no
+    delayed force: r - U/m_s - K x2 - Lambda S is the suspension's own (-F_d - F_s)/m_s, from
+    the recorded states. The plant's acceleration at t_k holds the force at the end of the
+    last step: U(t_k - tau) when the force is a line (coupling_delay_steps 0), the held
+    U(t_k-1 - tau) otherwise (1). The master gives the controller the right one unless the
+    parameters name it (steps None); the other is off by one step. A fractional delay is
+    interpolated alike by the master's buffer and the controller's own history."""
+    experiment = Experiment(road=BumpRoad(), stop_time=1.0, step=1e-3, delay=delay)
+    params = {"tau_nominal": delay}
+    if steps is not None:
+        params["coupling_delay_steps"] = steps
+    result = run(plant_fmu, experiment, controller=ControllerFMU(controller_fmu, params),
+                 force_interpolation=interpolation)
     assert result.success
-    e_u = result["e_u"][1:-1]
-    in_measurement = (result["actuator_force"][1:-1] - result["actuator_force_delayed"][:-2]) / 600
-    mismatch = np.max(np.abs(e_u - in_measurement)) / np.max(np.abs(e_u))
-    print(f"coupling_delay_steps = {steps}: relative mismatch {mismatch:.2e}, "
+    x1, x2 = result["body_displacement"][:-1], result["body_velocity"][:-1]
+    stroke = x1 - result["wheel_displacement"][:-1]
+    suspension = -(2500.0 * (x2 - result["wheel_velocity"][:-1]) + 18000.0 * stroke
+                   + 1000.0 * stroke ** 3) / 600.0  # -(F_d + F_s)/m_s of (56)
+    r = result["r"][:-1]
+    without_force = r - result["actuator_force"][:-1] / 600.0 - 10.0 * x2 - 10.0 * result["S"][:-1]
+    mismatch = np.max(np.abs(without_force - suspension)) / np.max(np.abs(r))
+    print(f"{interpolation}, tau = {delay * 1e3:g} ms, coupling_delay_steps = {steps}: relative "
+          f"mismatch {mismatch:.2e}, "
           f"x1 RMS {result.metrics['body_displacement_rms']:.5g} m")
-    if steps == 1:
+    if exact:
         assert mismatch < 1e-12
     else:
         assert mismatch > 1e-3

@@ -53,7 +53,9 @@ def c_host(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def loop(fmus):
-    return master(fmus, experiment())
+    # The force held over each step, so that the master gives the controller the FMU's
+    # default coupling_delay_steps = 1 (the C host sets Real parameters only).
+    return master(fmus, experiment(), force_interpolation="hold")
 
 
 @pytest.fixture(scope="module")

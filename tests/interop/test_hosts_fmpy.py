@@ -55,10 +55,12 @@ def test_every_fmu_is_standards_clean(fmus):
 def test_controller_open_loop_from_an_input_file_equals_its_core(fmus, loop):
     time = loop.time
     sensors = {name: loop.signals[name] for name in SENSORS}
+    # the coupling steps the master gives the controller (the plant's force is a line)
     result = simulate_fmu(str(fmus["SuspensionController"]), stop_time=STOP,
                           output_interval=STEP, input=_signals(time, sensors),
-                          start_values={"tau_nominal": DELAY}, output=list(CONTROLLER_OUTPUTS))
-    reference = controller_reference(time, sensors)
+                          start_values={"tau_nominal": DELAY, "coupling_delay_steps": 0},
+                          output=list(CONTROLLER_OUTPUTS))
+    reference = controller_reference(time, sensors, coupling_delay_steps=0)
     np.testing.assert_allclose(result["time"], time, rtol=0, atol=1e-12)
     for name in CONTROLLER_OUTPUTS:
         assert rel_error(result[name], reference[name]) < 1e-12, name
@@ -69,6 +71,7 @@ def test_controller_open_loop_from_an_input_file_equals_its_core(fmus, loop):
 def test_plant_driven_by_a_road_file_equals_the_master(fmus, loop):
     time = loop.time
     inputs = {"actuator_force": loop.signals["actuator_force_delayed"],
+              "actuator_force_rate": loop.signals["actuator_force_delayed_rate"],
               "road_height": loop.signals["road_height"],
               "road_velocity": loop.signals["road_velocity"]}
     result = simulate_fmu(str(fmus["QuarterCarPlant"]), stop_time=STOP, output_interval=STEP,
@@ -100,6 +103,10 @@ def test_input_delay_impulse_arrives_tau_later(fmus):
     hits = np.flatnonzero(result["u_delayed"])
     assert hits.tolist() == [i + round(DELAY / STEP)]
     assert result["u_delayed"][hits[0]] == 1.0
+    # and the slope over the coming step: the delayed hat rises into the hit, falls after it
+    rate = result["u_delayed_rate"]
+    assert np.flatnonzero(rate).tolist() == [hits[0] - 1, hits[0]]
+    np.testing.assert_allclose(rate[[hits[0] - 1, hits[0]]], [1 / STEP, -1 / STEP], rtol=1e-9)
 
 
 @pytest.mark.parametrize("model, inputs", [("RoadPlayer", {}), ("InputDelay", {"u": 3.0})])

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from cosim.engine.controllers import make_controller
-from cosim.engine.delay import DelayBuffer
+from cosim.engine.delay import DelayBuffer, coupling_steps_for
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
+from cosim.interop.ssp import delay_ramps
 from cosim.roads import BumpRoad, SampledRoad
 
 #: The host experiment: 1 s of the default run (bump, tau = 40 ms, h = 1 ms).
@@ -35,11 +36,11 @@ def late_bump(start: float = 0.1) -> SampledRoad:
     return SampledRoad(t, BumpRoad().height(t - start), name=f"bump from {start:g} s")
 
 
-def master(fmus, exp: Experiment, plant=None, controller=None):
+def master(fmus, exp: Experiment, plant=None, controller=None, **run_options):
     """The project master's closed loop (the ft controller, tau_nominal = tau)."""
     ctrl = make_controller("ft", fmus["SuspensionController"], exp.delay, controller)
     result = run(fmus["QuarterCarPlant"], exp, controller=ctrl, plant_parameters=plant,
-                 controller_outputs=[])
+                 controller_outputs=[], **run_options)
     assert result.success, result.message
     return result
 
@@ -47,7 +48,9 @@ def master(fmus, exp: Experiment, plant=None, controller=None):
 def zero_start_jacobi(exp: Experiment, plant: dict | None = None,
                       controller: dict | None = None) -> dict[str, np.ndarray]:
     """The closed loop on the cores, as a Jacobi master that never reads the initial outputs
-    (fmpy.ssp): during the first step every connected input is 0. Rows at t_1 ... t_n."""
+    (fmpy.ssp): during the first step every connected input is 0. Rows at t_1 ... t_n.
+    The delayed force and its rate over each step are those of the exported SSP's delay FMU
+    (a line when tau >= 2h), and the controller's coupling steps match them."""
     from fmu_controller.core import AdaptiveSuspensionController
     from fmu_controller.parameters import ControllerParameters
     from fmu_plant.quarter_car import QuarterCar, QuarterCarParameters
@@ -55,21 +58,23 @@ def zero_start_jacobi(exp: Experiment, plant: dict | None = None,
     h, n = exp.step, exp.n_steps
     car = QuarterCar(QuarterCarParameters(**(plant or {})))
     params = ControllerParameters(**{"tau_nominal": exp.delay, "law": "ft", **(controller or {})})
+    linear = delay_ramps(exp.delay, h)
     ctrl = AdaptiveSuspensionController(
-        dataclasses.replace(params, tau_nominal=params.tau_nominal + h), step_size=h)
-    buffer = DelayBuffer(exp.delay, h)
+        dataclasses.replace(params, tau_nominal=params.tau_nominal
+                            + coupling_steps_for(linear) * h), step_size=h)
+    buffer = DelayBuffer(exp.delay, h, "linear" if linear else "hold")
     z = exp.road.height(np.arange(n + 1) * h)
     y = car.outputs()
     command = 0.0
     rows = {name: np.empty(n) for name in [*y, "actuator_force"]}
     for k in range(n):
-        delayed = buffer.push(command)
+        delayed, rate = buffer.push_force(command)
         if k == 0:
-            sensors, z_k, v_k = (0.0, 0.0, 0.0), 0.0, 0.0
+            sensors, z_k, v_k, rate = (0.0, 0.0, 0.0), 0.0, 0.0, 0.0
         else:
             sensors = tuple(y[s] for s in SENSORS)
             z_k, v_k = float(z[k]), (float(z[k + 1]) - float(z[k])) / h
-        car.force, car.road_height, car.road_velocity = delayed, z_k, v_k
+        car.force, car.force_rate, car.road_height, car.road_velocity = delayed, rate, z_k, v_k
         car.advance(h)
         command = ctrl.step(*sensors, h)
         y = car.outputs()
