@@ -6,11 +6,11 @@ The FMUs read their inputs from, and write their outputs into, that array throug
 raw FMI functions (:class:`~cosim.engine.fmu_instance.RealPort`): ``fmi2GetReal`` of the
 plant after step ``k`` fills the plant columns of row ``i + 1``, the controller's sensor
 inputs are those columns, the plant's road and delayed force (its value and its rate over
-the step) are four adjacent columns of row ``i``. The road, the time column and an open-loop command are computed for a
-whole block at once (:meth:`Loop.prepare`); :meth:`Loop.step_block` is the hot loop;
-:meth:`Loop.hand_on` passes the finished rows to the recorder and ends the result at the
-first non-finite plant output or command, exactly where a check at every step would, or
-where the loop stopped (:class:`Stop`).
+the step) are four adjacent columns of row ``i``. The road, the time column and an
+open-loop command are computed for a whole block at once (:meth:`Loop.prepare`);
+:meth:`Loop.step_block` is the hot loop; :meth:`Loop.hand_on` passes the finished rows to
+the recorder and ends the result at the first non-finite plant output or command, exactly
+where a check at every step would, or where the loop stopped (:class:`Stop`).
 """
 
 from __future__ import annotations

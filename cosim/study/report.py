@@ -125,13 +125,16 @@ def _img(paths, key, title):
     return f"![{title}](figures/{Path(paths[key]).name})\n"
 
 
-def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_label: str) -> Path:
+def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_label: str,
+                 sections: list[str] = ()) -> Path:
+    """The report; ``sections``: the lines of further sections (the sampling study),
+    placed before the figures."""
     m = summary["metrics"]
     lines = [
         "# Reproduction of the paper's section IV",
         "",
         f"Produced by `cosim reproduce` ({summary['runs']} co-simulation runs of "
-        f"{summary['settings']['stop_time']:g} s each, 1 ms step, in "
+        f"{summary['settings']['stop_time']:g} s each, 1 ms step unless stated, in "
         f"{summary['elapsed_s']:.0f} s). Roads are the project's stand-ins for the paper's "
         "Carsim roads (`road_data/README.md`); speed 12.5 m/s, x1(0) = 0.06 m, τ = 40 ms unless "
         "stated; gains Γ = 30, L = 0.01 on road a and Γ = 80, L = 0.06 on road b, as in the paper.",
@@ -181,7 +184,9 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
         c = conv[key]
         lines.append(f"| {key} | {cell(c['W_norm_final'])} | {cell(c['W_norm_settling_time'])} | "
                      f"{cell(c['W_norm_second_half_variation'])} |")
-    lines += ["", _img(paths, "pe", "PE monitor"), "", "## Figures", ""]
+    lines += ["", _img(paths, "pe", "PE monitor"), ""]
+    lines += list(sections)  # the sampling study's section (cosim/study/sampling.py)
+    lines += ["## Figures", ""]
     for key, title in (("fig4", "Fig. 4 roads"), ("fig5", "Fig. 5 displacement"),
                        ("fig6", "Fig. 6 acceleration"), ("fig7", "Fig. 7 PR2 and PR3"),
                        ("fig8", "Fig. 8 FLS weights"), ("fig9", "Fig. 9 no compensation"),

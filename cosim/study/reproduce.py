@@ -11,10 +11,13 @@ delay = the actual one):
   bisection to the largest delay at which the loop stays stable;
 * persistent excitation: lambda_min(H) of every run, and an additional,
   clearly labelled FLS set-up that is persistently exciting (8 rules on
-  inputs scaled to unit closed-loop standard deviation), run with ft and emod.
+  inputs scaled to unit closed-loop standard deviation), run with ft and emod;
+* sampling sensitivity: the bump with ft and roads a, b with ft and emod at
+  h = 2, 1 and 0.5 ms (:mod:`cosim.study.sampling`).
 
 Outputs in ``--out``: ``figures/*.png``, ``metrics.csv``, ``metrics.md``,
-``report.md`` (claim by claim, with the numbers) and ``reproduce.json``.
+``sampling.csv``, ``report.md`` (claim by claim, with the numbers) and
+``reproduce.json``.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ from cosim.build.fmus import build_all
 from cosim.defaults import DELAY, Z_MAX
 from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
-from cosim.study import figures
+from cosim.study import figures, sampling
 from cosim.study.keys import robust_key, robust_prefix, run_key
 from cosim.study.report import cell, claims, write_report
 from cosim.study.runner import StudyRun, execute_all
@@ -188,6 +191,14 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
     outcomes = execute_all(paper_runs(settings), fmus, settings.workers, progress,
                            "reproduce")
     brackets = largest_stable_delays(outcomes, settings, fmus, progress)
+    # -- sampling sensitivity (cosim/study/sampling.py) ---------------------------------
+    cases = {"bump/ft": RunPoint(road="bump", controller="ft", stop_time=settings.stop_time),
+             **{run_key(r, c): _study_run("", r, c, settings).point
+                for r in ROADS for c in ("ft", "emod")}}
+    sampled = execute_all(sampling.runs(cases), fmus, settings.workers, progress, "sampling")
+    sampling_rows = sampling.table(sampled, cases)
+    sampling.write_csv(sampling_rows, out)
+    # -----------------------------------------------------------------------------------
 
     rows = [_row(k, outcomes[k]) for k in sorted(outcomes)]
     write_tables(rows, out)
@@ -229,14 +240,16 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
     summary = {
         "settings": {"stop_time": settings.stop_time, "robust_grid": list(settings.robust_grid),
                      "bisection_rounds": settings.bisection_rounds},
-        "runs": len(outcomes),
+        "runs": len(outcomes) + len(sampled),  # the sampling study's runs included
         "elapsed_s": elapsed,
         "largest_stable_delay": {c: {"stable_up_to": b[0], "unstable_at": b[1]}
                                  for c, b in brackets.items()},
         "weight_convergence": convergence,
         "metrics": {r["run"]: json_ready(r) for r in rows},
+        "sampling": sampling_rows,
     }
     summary["claims"] = claims(outcomes, summary)
     (out / "reproduce.json").write_text(json.dumps(json_ready(summary), indent=2) + "\n")
-    write_report(out, summary, paths, rows, PE_SETUP_LABEL)
+    write_report(out, summary, paths, rows, PE_SETUP_LABEL,
+                 sections=sampling.report_lines(sampling_rows))
     return summary

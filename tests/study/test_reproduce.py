@@ -38,6 +38,10 @@ def test_every_figure_and_table_is_written(reproduction):
             assert f"{road}/{c}" in runs
     assert (out / "metrics.md").read_text().count("\n") == len(rows) + 2
     assert "C1 (Fig. 5)" in proc.stdout
+    with (out / "sampling.csv").open() as fh:
+        sampled = list(csv.DictReader(fh))
+    assert {r["case"] for r in sampled} == {"bump/ft", "a/ft", "a/emod", "b/ft", "b/emod"}
+    assert len(sampled) == 5 * 5
 
 
 def test_report_states_every_claim_with_a_computed_verdict(reproduction):
@@ -51,6 +55,9 @@ def test_report_states_every_claim_with_a_computed_verdict(reproduction):
         assert f"| {c['id']} |" in report
     for name in FIGURES:
         assert f"figures/{name}" in report
+    assert "## Sampling sensitivity (not in the paper)" in report
+    assert "- at h = 1 ms every metric is within" in report
+    assert len(summary["sampling"]) == 25
     # The uncompensated loop at 40 ms diverges and the compensated one does not (C8),
     # whatever the horizon: this is the paper's central delay claim.
     metrics = summary["metrics"]
