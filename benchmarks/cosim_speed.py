@@ -128,13 +128,16 @@ def null_calls(null_fmu, n, h=1e-3):
 
 
 def timed_slave_steps(run_once, slaves):
-    """Run ``run_once`` with the ``step`` method of each slave class (``{label: (module,
-    class)}``, the FMUs' own modules in this interpreter) timed; seconds per label."""
-    import importlib
-
+    """Run ``run_once`` with the ``step`` method of each slave class (``{label: (script,
+    class)}``, the FMUs' own modules in this interpreter: the build names a script
+    ``ftsc_<digest>_<script>``, and a run has loaded them already) timed; seconds per label."""
     spent, originals = {}, {}
-    for label, (module, name) in slaves.items():
-        cls = getattr(importlib.import_module(module), name)
+    for label, (script, name) in slaves.items():
+        loaded = [m for n, m in sys.modules.items()
+                  if n.startswith("ftsc_") and n.endswith("_" + script)]
+        if len(loaded) != 1:
+            raise RuntimeError(f"Expected one loaded build of {script}, found {len(loaded)}.")
+        cls = getattr(loaded[0], name)
         originals[label] = (cls, cls.step)
 
         def timed(self, *args, _step=cls.step, _label=label):
@@ -192,7 +195,7 @@ def main(argv=None):
     # The cores alone, on the inputs of a real run.
     ref = run_plain(exp, params)
     x1, x2, a = ref["body_displacement"], ref["body_velocity"], ref["body_acceleration"]
-    ctrl = AdaptiveSuspensionController(params.replace(tau_nominal=0.041), step_size=1e-3)
+    ctrl = AdaptiveSuspensionController(params, step_size=1e-3)
 
     def controller_core():
         ctrl.reset()
@@ -205,7 +208,7 @@ def main(argv=None):
     def plant_core():
         car.reset()
         for k in range(n):
-            car.force = 100.0
+            car.force, car.force_rate = 100.0, 1000.0
             car.advance(1e-3)
             car.output_values()
 

@@ -31,6 +31,7 @@ output history of its delay compensator (:class:`fmu_controller.delay.OutputHist
 from __future__ import annotations
 
 import math
+from collections import deque
 
 __all__ = ["DelayLine", "DelayConfigurationError", "WHOLE_STEP_RTOL", "split_delay"]
 
@@ -65,7 +66,12 @@ def split_delay(delay: float, step: float) -> tuple[int, float]:
 
 
 class DelayLine:
-    """Ring buffer delaying one sample per step by ``delay`` seconds.
+    """Delays one sample per step by ``delay`` seconds.
+
+    The newest :math:`n + 2` samples, oldest first, sit in a ``collections.deque`` of that
+    maximum length: appending drops the oldest, and after the push of :math:`u_k` the
+    samples :math:`u_{k-n-1}, u_{k-n}, u_{k-n+1}` are always at positions 0, 1 and 2, so no
+    index arithmetic runs per step.
 
     Parameters
     ----------
@@ -81,55 +87,51 @@ class DelayLine:
         self.whole_steps, self.fraction = split_delay(delay, step)
         self.delay, self.step, self.initial_value = delay, step, float(initial_value)
         self._size = self.whole_steps + 2
+        self._values = deque(maxlen=self._size)  # always this object (bound below)
+        self._append = self._values.append
         self.reset()
 
     def reset(self) -> None:
         """Forget all history (``initial_value`` before the first sample)."""
-        self._ring = [self.initial_value] * self._size
-        self._count = 0
+        self._values.clear()
+        self._values.extend([self.initial_value] * self._size)
 
     @property
     def ramps(self) -> bool:
         """True when :meth:`push_ramp` knows the slope over the coming step (d >= h)."""
         return self.whole_steps >= 1
 
+    def push(self, value: float) -> float:
+        """Append :math:`u_k` and return the delayed value :math:`u(t_k - d)`."""
+        values = self._values
+        self._append(value)
+        f = self.fraction
+        if f == 0.0:
+            return values[1]
+        return (1.0 - f) * values[1] + f * values[0]
+
     def push_ramp(self, value: float) -> tuple[float, float]:
         """Append :math:`u_k`; return :math:`u(t_k - d)` (bitwise what :meth:`push`
         returns) and the slope of the delayed signal over :math:`[t_k, t_{k+1}]`, 0 when
         :math:`d < h` (see the module docstring)."""
-        k, size, n, init = self._count, self._size, self.whole_steps, self.initial_value
-        ring = self._ring
-        ring[k % size] = value
-        self._count = k + 1
-        a = ring[(k - n) % size] if k >= n else init  # u_{k-n}
-        if n == 0:
-            if self.fraction == 0.0:
-                return a, 0.0
-            b = ring[(k - 1) % size] if k >= 1 else init
-            return (1.0 - self.fraction) * a + self.fraction * b, 0.0
-        ahead = ring[(k - n + 1) % size] if k >= n - 1 else init  # u_{k-n+1}
-        if self.fraction == 0.0:
-            return a, (ahead - a) / self.step
-        f = self.fraction
-        b = ring[(k - n - 1) % size] if k >= n + 1 else init  # u_{k-n-1}
-        delayed = (1.0 - f) * a + f * b
-        return delayed, ((1.0 - f) * ahead + f * a - delayed) / self.step
-
-    def push(self, value: float) -> float:
-        """Append :math:`u_k` and return the delayed value :math:`u(t_k - d)`."""
-        k, size, n = self._count, self._size, self.whole_steps
-        self._ring[k % size] = value
-        self._count = k + 1
-        a = self._ring[(k - n) % size] if k >= n else self.initial_value
-        if self.fraction == 0.0:
-            return a
-        b = self._ring[(k - n - 1) % size] if k >= n + 1 else self.initial_value
-        return (1.0 - self.fraction) * a + self.fraction * b
+        values = self._values
+        self._append(value)
+        f, a = self.fraction, values[1]  # u_{k-n}
+        if f == 0.0:
+            return (a, (values[2] - a) / self.step) if self.whole_steps else (a, 0.0)
+        delayed = (1.0 - f) * a + f * values[0]
+        if not self.whole_steps:
+            return delayed, 0.0
+        return delayed, ((1.0 - f) * values[2] + f * a - delayed) / self.step
 
     def state(self) -> dict:
-        """Everything needed to continue identically."""
-        return {"ring": list(self._ring), "count": self._count}
+        """Everything needed to continue identically: the samples, oldest first."""
+        return {"samples": list(self._values)}
 
     def set_state(self, state: dict) -> None:
-        self._ring = [float(v) for v in state["ring"]]
-        self._count = int(state["count"])
+        samples = [float(v) for v in state["samples"]]
+        if len(samples) != self._size:
+            raise ValueError(f"The saved delay line holds {len(samples)} samples; this one "
+                             f"needs {self._size}.")
+        self._values.clear()
+        self._values.extend(samples)

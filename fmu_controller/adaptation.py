@@ -85,6 +85,7 @@ _PHI, _O, _HO, _W = range(4)  # rows of the stacked update operands
 #: Weights of the newest and the previous bracket of the two-step Adams-Bashforth method.
 AB2_NEW, AB2_OLD = 1.5, -0.5
 _pack_coefficients = struct.Struct("4d").pack_into  # native doubles = float64
+_pack_pair = struct.Struct("2d").pack_into
 
 RENORMALISE_BELOW = 1e-20
 """The scale s of H = s B is folded into B when it falls below this (every 46 s of simulated
@@ -126,9 +127,6 @@ class FiniteTimeEstimator:
                  W_initial: float | np.ndarray = 0.0, integrator: str = "ab2"):
         if law not in ADAPTIVE_LAWS:
             raise ValueError(f"Unknown adaptive law {law!r}; expected one of {ADAPTIVE_LAWS}.")
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"Unknown integrator {integrator!r}; expected one of "
-                             f"{INTEGRATORS}.")
         self.integrator = integrator
         self.n_rules = int(n_rules)
         self.step_size = float(step_size)
@@ -168,7 +166,13 @@ class FiniteTimeEstimator:
         # Adams-Bashforth: the Euler increments h Gamma g of this and the previous step, in
         # two rows that take turns, and the weights that combine them, per turn.
         self._increments = np.zeros((2, n))
-        self._ab2_weights = (np.array([AB2_NEW, AB2_OLD]).dot, np.array([AB2_OLD, AB2_NEW]).dot)
+        # per turn: (the row of this step's increment, the weights' bound dot method)
+        self._ab2_turns = ((self._increments[0], np.array([AB2_NEW, AB2_OLD]).dot),
+                           (self._increments[1], np.array([AB2_OLD, AB2_NEW]).dot))
+        # The midpoint rule's weights of the two ends of Phi_f, set per step.
+        self._ends_weights = np.zeros(2)
+        self._ends_weight_bytes = memoryview(self._ends_weights).cast("B")
+        self._ends_dot = self._ends_weights.dot
         # Bound ndarray.dot methods (they skip the __array_function__ dispatch of np.dot).
         self._outer = self._z_column.dot  # (z_column).dot(z_row, out)
         self._B_HG_dot = self._B_HG.dot
@@ -187,6 +191,17 @@ class FiniteTimeEstimator:
                    law=params.law, nu=params.nu, sigma_m=params.sigma_m, W_max=params.W_max,
                    O_epsilon=params.O_epsilon, W_initial=np.asarray(params.W_hat_initial),
                    integrator=params.integrator)
+
+    @property
+    def integrator(self) -> str:
+        """The discretisation of (31) and (28): "ab2" or "euler" (``INTEGRATORS``)."""
+        return self._integrator
+
+    @integrator.setter
+    def integrator(self, value: str) -> None:
+        if value not in INTEGRATORS:
+            raise ValueError(f"Unknown integrator {value!r}; expected one of {INTEGRATORS}.")
+        self._integrator, self._ab2 = value, value == "ab2"
 
     # --- read-only views -------------------------------------------------------------------
     @property
@@ -230,30 +245,36 @@ class FiniteTimeEstimator:
         self.O_norm = 0.0
         self.lambda_min_H = 0.0
 
-    def accumulate(self, Phi_f: np.ndarray, V: float, Phi_f_before: np.ndarray | None = None,
-                   V_before: float = 0.0) -> None:
-        """Advance H and G (28) over one step: with Phi_f and V held at the values given, or,
-        with ``Phi_f_before`` and ``V_before`` (the values at the start of the step), with
-        the means of both ends (the midpoint rule of the "ab2" integrator)."""
-        B = self._B
-        scale = self._scale * self._decay  # H, G and q decay
+    def accumulate(self, Phi_f: np.ndarray, V: float) -> None:
+        """Advance H and G (28) over one step with Phi_f and V held at the values given (the
+        "euler" integrator)."""
+        scale = self._scale * self._decay  # H, G and q decay (exactly for held Phi_f, V)
         if scale < RENORMALISE_BELOW:
-            np.multiply(B, scale, B)
+            np.multiply(self._B, scale, self._B)
             scale = 1.0
         self._scale = scale
         root = math.sqrt(self._weight / scale)
-        if Phi_f_before is None:
-            self._root_item[()] = root
-            np.multiply(Phi_f, self._root, self._z_head)
-            self._z_items[self.n_rules] = root * V
-        else:
-            half = 0.5 * root
-            self._root_item[()] = half
-            np.add(Phi_f, Phi_f_before, self._z_head)
-            np.multiply(self._z_head, self._root, self._z_head)
-            self._z_items[self.n_rules] = half * (V + V_before)
+        self._root_item[()] = root
+        np.multiply(Phi_f, self._root, self._z_head)
+        self._z_items[self.n_rules] = root * V
         self._outer(self._z_row, self._rank_one)  # (c / scale) [Phi_f; V] [Phi_f; V]^T
-        np.add(B, self._rank_one, B)
+        np.add(self._B, self._rank_one, self._B)
+
+    def accumulate_midpoint(self, Phi_f_ends: np.ndarray, V: float, V_before: float) -> None:
+        """Advance H and G (28) over one step by the midpoint rule (the "ab2" integrator):
+        with the means of Phi_f at both ends of the step (the two rows of ``Phi_f_ends``, in
+        either order) and of V (``V_before`` at its start, ``V`` at its end)."""
+        scale = self._scale * self._decay
+        if scale < RENORMALISE_BELOW:
+            np.multiply(self._B, scale, self._B)
+            scale = 1.0
+        self._scale = scale
+        half = 0.5 * math.sqrt(self._weight / scale)
+        _pack_pair(self._ends_weight_bytes, 0, half, half)
+        self._ends_dot(Phi_f_ends, self._z_head)  # half (Phi_f,k-1 + Phi_f,k)
+        self._z_items[self.n_rules] = half * (V + V_before)
+        self._outer(self._z_row, self._rank_one)
+        np.add(self._B, self._rank_one, self._B)
 
     def _compute_O_B(self) -> None:
         """O_B = [B_H, B_G] [W_hat; -1], so that O = scale O_B (28), and |O|."""
@@ -302,16 +323,18 @@ class FiniteTimeEstimator:
                 c_W = 0.0
         _pack_coefficients(self._coefficient_bytes, 0, c_Phi, c_O, c_HO, c_W)
         W_hat = self._W_hat
-        if self.integrator == "euler":
+        if not self._ab2:
             self._combine(self._operands, self._increment)
         else:  # h Gamma g_k into the row of this turn, then 3/2 of it - 1/2 of the other
-            turn = self._updates % 2
-            self._combine(self._operands, self._increments[turn])
-            if self._updates:
-                self._ab2_weights[turn](self._increments, self._increment)
-            else:
-                np.copyto(self._increment, self._increments[turn])
-            self._updates += 1
+            updates = self._updates
+            row, weights_dot = self._ab2_turns[updates & 1]
+            if updates:
+                self._combine(self._operands, row)
+                weights_dot(self._increments, self._increment)
+            else:  # the first step: Euler
+                self._combine(self._operands, self._increment)
+                np.copyto(row, self._increment)
+            self._updates = updates + 1
         np.add(W_hat, self._increment, W_hat)
         self._W_norm = None
         if self.W_max < math.inf:

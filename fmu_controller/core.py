@@ -143,6 +143,7 @@ class AdaptiveSuspensionController:
         self._evaluate, self._delayed = self._basis.evaluate, self._history.delayed
         self._push = self._history.push
         self._accumulate, self._update = self._estimator.accumulate, self._estimator.update
+        self._accumulate_midpoint = self._estimator.accumulate_midpoint
         self._refresh_lambda_min = self._estimator.refresh_lambda_min
         n = self.n_rules
         # The filter (26) of Phi is one dot product [a, b1, b0] . [Phi_f, Phi_{k-1}, Phi_k]
@@ -157,6 +158,7 @@ class AdaptiveSuspensionController:
         # Phi_f before, Phi_f after)
         self._Phi_turns = ((rows[2], np.array([a, b1, b0]).dot, rows[0:3], rows[0], rows[3]),
                            (rows[1], np.array([b0, b1, a]).dot, rows[1:4], rows[3], rows[0]))
+        self._Phi_f_ends = rows[::3]  # Phi_f before and after the step, in either turn
         self._W_hat_dot = self._estimator.W_hat.dot
         self.reset()
 
@@ -297,10 +299,10 @@ class AdaptiveSuspensionController:
         else:  # Phi_f stays (0 after reset), but moves to its row for the next step
             np.copyto(Phi_f, Phi_f_before)
         V = (r - r_f) * inv_kappa - Ntilde_f - Udot_f * inv_m_s + S_f + r_f  # (28)
-        if k and self._midpoint:                      # (28), H and G to t_k
-            self._accumulate(Phi_f, V, Phi_f_before, self._V)  # midpoint rule
-        elif k:
-            self._accumulate(Phi_f, V)                # Phi_f, V held
+        if k and self._midpoint:                      # (28), H and G to t_k: the midpoint
+            self._accumulate_midpoint(self._Phi_f_ends, V, self._V)  # rule, or Phi_f,
+        elif k:                                       # V held
+            self._accumulate(Phi_f, V)
 
         Udot = -m_s * (float(self._W_hat_dot(Phi)) + feedback * r)  # (24)
         self._update(Phi, r)                          # (31)-(32), W_hat to t_{k+1}

@@ -181,6 +181,8 @@ class QuarterCar:
         self._inv_ms = 1.0 / p.m_s
         self._inv_mu = 1.0 / p.m_u
         self._static_load = (p.m_s + p.m_u) * p.gravity
+        self._forces = (p.b_s, p.k_s, p.k_sn, p.k_t, p.b_t, self._inv_ms, self._inv_mu)
+        self._substeps: dict[float, tuple] = {}  # h -> (n, dt, dt/2, dt/6), see advance()
         self.reset()
 
     def reset(self) -> None:
@@ -216,20 +218,23 @@ class QuarterCar:
         set before the call define the lines of the whole step (see the module
         docstring); ``force`` and ``road_height`` end at the lines' end points.
         """
-        if not h > 0:
-            raise ValueError(f"The step size must be > 0 s, got {h!r}.")
-        p = self.params
-        n = max(1, math.ceil(h / p.max_internal_step - 1e-9))
-        dt = h / n
-        half, c = 0.5 * dt, dt / 6.0
+        substeps = self._substeps.get(h)
+        if substeps is None:
+            if not h > 0:
+                raise ValueError(f"The step size must be > 0 s, got {h!r}.")
+            n = max(1, math.ceil(h / self.params.max_internal_step - 1e-9))
+            dt = h / n
+            substeps = self._substeps[h] = (n, dt, 0.5 * dt, dt / 6.0)
+            if len(self._substeps) > 8:  # a host changing its step every time: no cache
+                self._substeps.clear()
+        n, dt, half, c = substeps
         z0, v = self.road_height, self.road_velocity
         f0, f_rate = self.force, self.force_rate
         x1, x2, x3, x4 = self.x1, self.x2, self.x3, self.x4
         # The four stages of RK4 with _rhs written out (a call per stage would cost more
         # than its arithmetic); the operations are those of _rhs, in the same order, so the
         # result is bitwise that of rk4 over _rhs. dx1/dt = x2 and dx3/dt = x4 need no code.
-        b_s, k_s, k_sn, k_t, b_t = p.b_s, p.k_s, p.k_sn, p.k_t, p.b_t
-        inv_ms, inv_mu = self._inv_ms, self._inv_mu
+        b_s, k_s, k_sn, k_t, b_t, inv_ms, inv_mu = self._forces
         for i in range(n):
             s = i * dt  # time since the start of the communication step
             z_a = z0 + v * s
