@@ -15,20 +15,26 @@ from fmu_controller.parameters import ControllerParameters
 pytestmark = pytest.mark.integration
 
 
-@pytest.mark.parametrize("law,compensation", [("ft", True), ("emod", True), ("ft", False)])
+@pytest.mark.parametrize("law,compensation,interpolation,integrator", [
+    ("ft", True, "linear", "ab2"), ("emod", True, "linear", "ab2"), ("ft", False, "linear", "ab2"),
+    ("ft", True, "hold", "euler"), ("sigma", True, "hold", "ab2")])
 def test_fmu_loop_equals_the_plain_python_loop_of_the_cores(plant_fmu, controller_fmu, law,
-                                                            compensation):
+                                                            compensation, interpolation,
+                                                            integrator):
     experiment = Experiment(road=BumpRoad(), stop_time=1.0, step=1e-3, delay=0.04)
-    params = {"law": law, "delay_compensation": compensation, "tau_nominal": 0.04}
-    fmu = run(plant_fmu, experiment, controller=ControllerFMU(controller_fmu, params))
-    plain = run_plain(experiment, ControllerParameters(**params))
+    params = {"law": law, "delay_compensation": compensation, "tau_nominal": 0.04,
+              "integrator": integrator}
+    fmu = run(plant_fmu, experiment, controller=ControllerFMU(controller_fmu, params),
+              force_interpolation=interpolation)
+    plain = run_plain(experiment, ControllerParameters(**params),
+                      force_interpolation=interpolation)
     assert fmu.success, fmu.message
     # The uncompensated loop diverges: compare up to where the master stopped it (its
     # last row holds the diverged state, without a step's inputs).
     n = len(fmu.time) - (1 if fmu.diverged else 0)
     assert n > 200
     for name in ("body_displacement", "body_acceleration", "tire_force", "actuator_force",
-                 "actuator_force_delayed"):
+                 "actuator_force_delayed", "actuator_force_delayed_rate"):
         np.testing.assert_allclose(fmu[name][:n], plain[name][:n], rtol=1e-13, atol=1e-12,
                                    err_msg=name)
 

@@ -36,9 +36,11 @@ from support.hosts import (  # noqa: F401
     zero_start_jacobi,
 )
 
+from cosim.engine.experiment import Experiment
 from cosim.interop import ssp as ssp_module
 from cosim.interop.ssp import COMPONENTS, CONNECTIONS, PARAMETER_SET, export_ssp, loop_spec
 from cosim.interop.ssp_hosts import run_fmpy_ssp
+from cosim.roads import BumpRoad
 
 pytestmark = pytest.mark.integration
 
@@ -101,3 +103,15 @@ def test_loop_delay_is_tau_under_a_jacobi_master(exported_ssp):
     np.testing.assert_array_equal(applied[d:], command[:-d])
     np.testing.assert_array_equal(applied[:d - 1], 0.0)  # zero force before t = 0
     assert np.abs(command).max() > 100.0
+
+
+@pytest.mark.parametrize("delay,coupling", [(0.04, 0), (0.002, 0), (0.0015, 1), (0.0005, 1)])
+def test_the_controller_couples_to_what_the_delay_fmu_delivers(delay, coupling):
+    """The delay FMU's line is tau - h: it knows the slope of the force over the coming step
+    for tau >= 2h, and the plant then measures the end of the line (coupling 0); below, the
+    force is held (1). A coupling the user gives wins."""
+    exp = Experiment(road=BumpRoad(), stop_time=STOP, step=STEP, delay=delay)
+    assert ssp_module.delay_ramps(delay, STEP) is (coupling == 0)
+    assert loop_spec(exp).controller_parameters["coupling_delay_steps"] == coupling
+    given = loop_spec(exp, {"coupling_delay_steps": 3}).controller_parameters
+    assert given["coupling_delay_steps"] == 3

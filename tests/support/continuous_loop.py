@@ -198,7 +198,7 @@ class _Loop:
             dy[self.i_G:self.i_q] = -c.ell * G + Phi_f * V
             law = Phi * r
             if c.law == "ft":                                      # (31)-(32)
-                O = H @ W - G
+                O = H @ W - G  # noqa: E741 - the paper's symbol
                 law = law - c.L * O - c.L * (H @ O) / max(math.sqrt(O @ O), c.O_epsilon)
             elif c.law == "emod":
                 law = law - c.nu * abs(r) * W
