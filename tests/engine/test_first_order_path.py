@@ -11,7 +11,7 @@ import json
 
 import numpy as np
 import pytest
-from support.first_order_record import NEW_SETTINGS, RUNS, record
+from support.first_order_record import NEW_SETTINGS, RUNS, platform_tag, record
 from support.paths import SUPPORT
 
 from cosim.engine.point import RunPoint, run_point
@@ -19,6 +19,12 @@ from cosim.engine.point import RunPoint, run_point
 pytestmark = pytest.mark.integration
 
 RECORDED = json.loads((SUPPORT.parent / "engine" / "data" / "first_order.json").read_text())
+
+# Bit patterns are comparable only on the platform they were recorded on (another numpy or
+# BLAS may round differently); elsewhere, regenerate them (tests/support/first_order_record.py).
+pytestmark = [pytestmark, pytest.mark.skipif(
+    RECORDED["platform"] != platform_tag(),
+    reason=f"fingerprints recorded on {RECORDED['platform']}, this is {platform_tag()}")]
 
 
 @pytest.fixture(scope="module")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import subprocess
 import sys
 import tempfile
@@ -52,6 +53,12 @@ LAST_VALUES = ("body_displacement", "body_acceleration", "actuator_force", "W_no
 #: The plain loop's columns that both versions have.
 PLAIN_COLUMNS = ("time", "body_displacement", "body_acceleration", "tire_force",
                  "actuator_force", "actuator_force_delayed")
+
+
+def platform_tag() -> dict:
+    """Where bitwise results are comparable: the same numpy (and its BLAS), CPU and Python."""
+    return {"numpy": np.__version__, "machine": platform.machine(),
+            "python": platform.python_version()}
 
 
 def fingerprint(values) -> str:
@@ -104,7 +111,8 @@ def main(path: str) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip() or "cb9ea14"
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps({"recorded_from": commit, "runs": runs}, indent=1) + "\n")
+    Path(path).write_text(json.dumps({"recorded_from": commit, "platform": platform_tag(),
+                                      "runs": runs}, indent=1) + "\n")
 
 
 if __name__ == "__main__":
