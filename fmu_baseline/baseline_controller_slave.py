@@ -41,10 +41,14 @@ _PARAMETERS = (
     Variable("k_wheel_velocity", "Real", "parameter", _D.k_wheel_velocity,
              "LQR gain on the wheel velocity x4", "N.s/m"),
     Variable("predictor", "Boolean", "parameter", _D.predictor,
-             "Act on the state predicted over tau_nominal + one step with the nominal model "
-             "and the commands already issued; false acts on the measured state"),
+             "Act on the state predicted over the delay (see force_ramps) with the nominal "
+             "model and the commands already issued; false acts on the measured state"),
     Variable("tau_nominal", "Real", "parameter", _D.tau_nominal,
              "Nominal actuator input delay of the predictor, >= 0", "s", min=0.0),
+    Variable("force_ramps", "Boolean", "parameter", _D.force_ramps,
+             "The plant receives the delayed force as a line over each step (the predictor "
+             "then looks tau_nominal ahead); false: held over each step (tau_nominal + one "
+             "step ahead)"),
     Variable("m_s_nominal", "Real", "parameter", _D.m_s_nominal,
              "Sprung mass of the predictor's model, > 0", "kg", min=0.0),
     Variable("m_u_nominal", "Real", "parameter", _D.m_u_nominal,
@@ -113,6 +117,7 @@ class BaselineController(TableSlave):
             "c_sky", "c_ground", "alpha", *GAIN_NAMES, "tau_nominal", "m_s_nominal",
             "m_u_nominal", "b_s_nominal", "k_s_nominal", "k_t_nominal", "b_t_nominal")}
         params = BaselineParameters(law=str(self.law), predictor=bool(self.predictor),
+                                    force_ramps=bool(self.force_ramps),
                                     U_max=self.U_max if self.U_max > 0 else math.inf, **values)
         problems += params.validate()
         if problems:

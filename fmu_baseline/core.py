@@ -73,7 +73,8 @@ class BaselineCore:
         self.predictor = None
         if self.params.predictor:
             A, B, _ = linear_model(*self.params.model)
-            self.predictor = StatePredictor(A, B, self.params.tau_nominal, self.step_size)
+            self.predictor = StatePredictor(A, B, self.params.tau_nominal, self.step_size,
+                                            self.params.force_ramps)
         self.reset()
 
     def reset(self) -> None:

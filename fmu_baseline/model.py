@@ -80,3 +80,18 @@ def discretise(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.n
     augmented[:n, :n], augmented[:n, n:] = A, B
     F = expm(augmented * h)
     return F[:n, :n], F[:n, n:]
+
+
+def discretise_ramp(A: np.ndarray, B: np.ndarray,
+                    h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""``(Phi, Gamma0, Gamma1)``: the exact step of length ``h`` of a single input that
+    goes as a line from :math:`u_0` to :math:`u_1`,
+    :math:`x(h) = \Phi x(0) + \Gamma_0 u_0 + \Gamma_1 (u_1 - u_0)` with
+    :math:`\Gamma_1 = \int_0^h e^{A(h-s)} B\, s/h\, ds` (Van Loan: the input and its slope
+    as two more states)."""
+    n = len(A)
+    augmented = np.zeros((n + 2, n + 2))
+    augmented[:n, :n], augmented[:n, n] = A, B[:, 0]
+    augmented[n, n + 1] = 1.0 / h
+    F = expm(augmented * h)
+    return F[:n, :n], F[:n, n:n + 1], F[:n, n + 1:n + 2]

@@ -85,6 +85,9 @@ class BaselineParameters:
     instead of the measured one."""
     tau_nominal: float = 0.04
     """Nominal actuator input delay of the predictor [s]; finite, >= 0."""
+    force_ramps: bool = False
+    """The plant receives the delayed force as a line over each step (the project's master
+    for tau >= h sets this); False: held over each step. The predictor models whichever."""
     m_s_nominal: float = M_S
     """Sprung mass of the predictor's model [kg]; finite, > 0."""
     m_u_nominal: float = M_U

@@ -30,6 +30,22 @@ newest :math:`n + 2` commands :math:`w = [U_{k-n-1}, \dots, U_k]` this is
               + f\, \Phi^{n-p}\Gamma\,[p \le n],
 
 precomputed once for the step size; a prediction costs two small matrix products.
+
+**The force as a line over each step** (``force_ramps``; the project's master does this for
+:math:`\tau \ge h`, and an SSP with the input-delay FMU for :math:`\tau \ge 2h`): over
+:math:`[t_j, t_{j+1})` the plant receives the line from :math:`D_j` to :math:`D_{j+1}`, so
+:math:`U_{k+1}` starts to act at :math:`t_{k+n}`, on the ramp towards :math:`D_{k+n+1}`.
+The predictor then returns the state at that instant, horizon :math:`\tau_p = n h`,
+
+.. math::
+
+    \hat \xi(t_k + n h) = \Phi^n \xi_k + \sum_{i=0}^{n-1} \Phi^{n-1-i}
+        \left[(\Gamma_0 - \Gamma_1) D_{k+i} + \Gamma_1 D_{k+i+1}\right]
+
+(:func:`fmu_baseline.model.discretise_ramp`), where :math:`D_{k+n}` still holds only
+commands up to :math:`U_k`: again exact for the linear model, from the same window.
+With :math:`\tau < h` there is no ramp to model (the master holds the force then) and
+the held-force prediction applies.
 """
 
 from __future__ import annotations
@@ -38,7 +54,7 @@ import numpy as np
 
 from fmu_common.delay_line import split_delay
 
-from .model import discretise
+from .model import discretise, discretise_ramp
 
 __all__ = ["StatePredictor"]
 
@@ -54,25 +70,43 @@ class StatePredictor:
         The actuator delay :math:`\\tau` [s], >= 0.
     step_size : float
         The communication step :math:`h` [s], > 0.
+    ramps : bool
+        The plant receives the delayed force as a line over each step (else held).
     """
 
-    def __init__(self, A: np.ndarray, B: np.ndarray, delay: float, step_size: float):
+    def __init__(self, A: np.ndarray, B: np.ndarray, delay: float, step_size: float,
+                 ramps: bool = False):
         self.whole_steps, self.fraction = split_delay(delay, step_size)
         n, f = self.whole_steps, self.fraction
-        self.horizon = (n + 1) * step_size
+        self.ramps = bool(ramps) and n >= 1
+        """True: the plant receives the force as a line over each step (see above)."""
+        steps = n if self.ramps else n + 1
+        self.horizon = steps * step_size
         """Prediction horizon tau_p [s]."""
-        Phi, Gamma = discretise(A, B, step_size)
+        if self.ramps:
+            Phi, Gamma0, Gamma1 = discretise_ramp(A, B, step_size)
+        else:
+            Phi, Gamma0 = discretise(A, B, step_size)
         powers = [np.eye(len(A))]
-        for _ in range(n + 1):
+        for _ in range(steps):
             powers.append(powers[-1] @ Phi)
-        self.free = powers[n + 1]
-        """P = Phi^(n+1), the unforced part of the prediction."""
+        self.free = powers[steps]
+        """P = Phi^(horizon / h), the unforced part of the prediction."""
+
+        def applied(j: int) -> dict[int, float]:
+            """D_(k+j) as weights of the window's commands (index p: U_(k-n-1+p))."""
+            return {j + 1: 1.0 - f, j: f} if f else {j + 1: 1.0}
+
         forced = np.zeros((len(A), n + 2))
-        for p in range(n + 2):
-            if p >= 1:
-                forced[:, p] += (1.0 - f) * (powers[n + 1 - p] @ Gamma)[:, 0]
-            if p <= n and f:
-                forced[:, p] += f * (powers[n - p] @ Gamma)[:, 0]
+        for i in range(steps):  # the step [t_(k+i), t_(k+i+1))
+            if self.ramps:
+                parts = [(Gamma0 - Gamma1, applied(i)), (Gamma1, applied(i + 1))]
+            else:
+                parts = [(Gamma0, applied(i))]
+            for gamma, weights in parts:
+                response = (powers[steps - 1 - i] @ gamma)[:, 0]
+                for p, weight in weights.items():
+                    forced[:, p] += weight * response
         self.forced = forced
         """M, the response to the command window."""
         self.window = np.zeros(n + 2)

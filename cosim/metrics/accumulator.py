@@ -25,7 +25,7 @@ name                               unit    meaning
 ``suspension_stroke_growth_rate``  1/s     exponential growth rate of the envelope of the
                                            stroke's oscillation over the run's second half
                                            (below)
-``stable``                         bool    not diverged, and the growth rate at most 0.2 1/s
+``stable``                         bool    not diverged, and the growth rate at most 0.15 1/s
 ``diverged``, ``diverged_time``    –, s    the divergence guard stopped the run
 =================================  ======  ==================================================
 
@@ -35,19 +35,20 @@ The ISO 2631-1 metrics need a sampling rate above 200 Hz (a step below
 Growth rate and stability
 -------------------------
 A run that does not diverge within its stop time can still be unstable: an oscillation
-that grows slowly (at τ = 52.5 ms the paper's controller reaches |x1| = 0.36 m in 10 s
-without tripping the 1 m guard). The growth rate is the least-squares slope of the log of
+that grows slowly (at τ = 52.5 ms the paper's controller oscillates with a growing
+amplitude through a whole 10 s run without tripping the 1 m guard). The growth rate is the least-squares slope of the log of
 the peak |x1 − x3| per 0.5 s window over the second half of the run, the stroke
 high-passed first (2nd-order Butterworth, 0.5 Hz; peaks below 1 nm count as 1 nm, so that
 a response decayed to round-off reads as flat). The high-pass takes out the slow
 following of the road's long waves, which is not instability -- without it a soft
 controller that lets the body ride the road's elevation reads as growing -- and it leaves
 the rate of a growing oscillation as it is (a linear filter scales e^{σt} sin ωt by a
-constant). Measured on the reproduction's road b over 10 s, stationary responses of
-every controller give rates from −0.25 to +0.01 1/s, the slowly growing 52.5 ms case of
-the paper's controller +0.32 1/s and its diverging 55 ms case +0.57 1/s: a run is called
-``stable`` when it did not diverge and its rate is at most :data:`GROWTH_RATE_LIMIT` =
-0.2 1/s. A run shorter than four windows in its second half (4 s) has no rate (null), and
+constant). Measured on the reproduction's road b over 10 s (the paper's controller at
+τ = 0 ... 55 ms, without compensation at 0 ... 15 ms, the baselines at 0 ... 160 ms),
+stationary responses give rates from −0.25 to +0.05 1/s, the slowly growing 52.5 ms case
+of the paper's controller +0.25 1/s, the diverging runs +0.5 1/s and more: a run is
+called ``stable`` when it did not diverge and its rate is at most
+:data:`GROWTH_RATE_LIMIT` = 0.15 1/s, between the two. A run shorter than four windows in its second half (4 s) has no rate (null), and
 then only the divergence guard decides.
 """
 
@@ -73,7 +74,7 @@ MIN_WK_SAMPLING_RATE = 200.0
 GROWTH_WINDOW = 0.5
 GROWTH_MIN_WINDOWS = 4
 GROWTH_FLOOR = 1e-9
-GROWTH_RATE_LIMIT = 0.2
+GROWTH_RATE_LIMIT = 0.15
 GROWTH_HIGH_PASS = 0.5
 
 

@@ -15,10 +15,13 @@ delay = the actual one):
   clearly labelled FLS set-up that is persistently exciting (8 rules on
   inputs scaled to unit closed-loop standard deviation), run with ft and emod;
 * the baselines (skyhook, groundhook, hybrid, lqr, lqr-nopredict) on both roads at
-  tau = 40 ms, a table next to passive and ft (:mod:`cosim.study.baselines`).
+  tau = 40 ms, a table next to passive and ft (:mod:`cosim.study.baselines`);
+* sampling sensitivity: the bump with ft and roads a, b with ft and emod at
+  h = 2, 1 and 0.5 ms (:mod:`cosim.study.sampling`).
 
 Outputs in ``--out``: ``figures/*.png``, ``metrics.csv``, ``metrics.md``,
-``report.md`` (claim by claim, with the numbers) and ``reproduce.json``.
+``sampling.csv``, ``report.md`` (claim by claim, with the numbers) and
+``reproduce.json``.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from cosim.engine.controllers import BASELINES, fmu_of
 from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
 from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
-from cosim.study import figures
+from cosim.study import figures, sampling
 from cosim.study.baselines import baseline_runs, baseline_section
 from cosim.study.keys import robust_key, robust_prefix, run_key
 from cosim.study.report import cell, claims, write_report
@@ -214,6 +217,14 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
     runs = paper_runs(settings) + baseline_runs(settings, ROADS)
     outcomes = execute_all(runs, fmus, settings.workers, progress, "reproduce")
     brackets = largest_stable_delays(outcomes, settings, fmus, progress)
+    # -- sampling sensitivity (cosim/study/sampling.py) ---------------------------------
+    cases = {"bump/ft": RunPoint(road="bump", controller="ft", stop_time=settings.stop_time),
+             **{run_key(r, c): _study_run("", r, c, settings).point
+                for r in ROADS for c in ("ft", "emod")}}
+    sampled = execute_all(sampling.runs(cases), fmus, settings.workers, progress, "sampling")
+    sampling_rows = sampling.table(sampled, cases)
+    sampling.write_csv(sampling_rows, out)
+    # -----------------------------------------------------------------------------------
 
     rows = [_row(k, outcomes[k]) for k in sorted(outcomes)]
     write_tables(rows, out)
@@ -257,16 +268,18 @@ def run_reproduction(out: str | Path = "reproduction", settings: Settings | None
     summary = {
         "settings": {"stop_time": settings.stop_time, "robust_grid": list(settings.robust_grid),
                      "bisection_rounds": settings.bisection_rounds},
-        "runs": len(outcomes),
+        "runs": len(outcomes) + len(sampled),  # the sampling study's runs included
         "elapsed_s": elapsed,
         "largest_stable_delay": {c: {"stable_up_to": b[0], "unstable_at": b[1],
                                      **_margin_evidence(outcomes, c, b)}
                                  for c, b in brackets.items()},
         "weight_convergence": convergence,
         "metrics": {r["run"]: json_ready(r) for r in rows},
+        "sampling": sampling_rows,
     }
     summary["claims"] = claims(outcomes, summary)
     summary["baselines"] = baseline_section(outcomes, ROADS)  # the baselines' table
     (out / "reproduce.json").write_text(json.dumps(json_ready(summary), indent=2) + "\n")
-    write_report(out, summary, paths, rows, PE_SETUP_LABEL)
+    write_report(out, summary, paths, rows, PE_SETUP_LABEL,
+                 sections=sampling.report_lines(sampling_rows))
     return summary

@@ -33,6 +33,7 @@ from cosim.build import exit_fix
 from cosim.build.fmus import FMU_SOURCES, build_fmu, build_script, package_dir
 from cosim.build.isolation import PREFIX_PATTERN, build_prefix
 from cosim.engine.controllers import make_controller
+from cosim.engine.delay import coupling_steps_for
 from cosim.engine.experiment import Experiment
 from cosim.engine.fmu_instance import FMUInstance
 from cosim.engine.master import run
@@ -212,12 +213,16 @@ def test_builds_mixed_in_one_closed_loop_each_behave_as_alone(fmus, variant, tmp
     sensors = ["body_displacement", "body_velocity", "body_acceleration"]
     n = len(result.time) - 1
     plant_in = np.column_stack([s["road_height"][:n], s["road_velocity"][:n],
-                                s["actuator_force_delayed"][:n]])
+                                s["actuator_force_delayed"][:n],
+                                s["actuator_force_delayed_rate"][:n]])
     plant_out = _replay("plant", fmus["QuarterCarPlant"], plant_set, plant_in, sensors,
                         tmp_path)
     np.testing.assert_array_equal(plant_out, np.column_stack([s[n_] for n_ in sensors]))
     ctrl_in = np.column_stack([s[n_][:n] for n_ in sensors])
-    ctrl_params = {k: v for k, v in controller.parameters.items() if isinstance(v, float)}
+    # What the master gave the controller: its parameters, and the coupling delay that
+    # matches the force as a line over each step (cosim.engine.delay.coupling_steps_for).
+    ctrl_params = {**{k: v for k, v in controller.parameters.items() if isinstance(v, float)},
+                   "coupling_delay_steps": coupling_steps_for(True)}
     ctrl_out = _replay("controller", variant["SuspensionController"], ctrl_params, ctrl_in,
                        ["actuator_force"], tmp_path)
     np.testing.assert_array_equal(ctrl_out[:, 0], s["actuator_force"])
@@ -234,7 +239,8 @@ def test_four_fmus_of_two_builds_mixed_in_one_ssp(fmus, variant, tmp_path):
     mix = {"RoadPlayer": variant["RoadPlayer"], "InputDelay": variant["InputDelay"],
            "SuspensionController": fmus["SuspensionController"],
            "QuarterCarPlant": fmus["QuarterCarPlant"]}
-    ssp = export_ssp(tmp_path / "mix.ssp", loop_spec(exp), mix)
+    spec = loop_spec(exp)
+    ssp = export_ssp(tmp_path / "mix.ssp", spec, mix)
     r = run_fmpy_ssp(ssp, exp.stop_time, exp.step)
     from fmu_road.road_profile import RoadPlayerParameters, RoadProfile
 
@@ -244,8 +250,8 @@ def test_four_fmus_of_two_builds_mixed_in_one_ssp(fmus, variant, tmp_path):
     sensors = ["body_displacement", "body_velocity", "body_acceleration"]
     # fmpy.ssp starts every connector at 0; row k holds the values at t_{k+1}.
     fed = np.vstack([np.zeros(3), np.column_stack([r[f"plant.{n_}"] for n_ in sensors])[:-1]])
-    alone = _replay("controller", fmus["SuspensionController"], {"tau_nominal": 0.04}, fed,
-                    ["actuator_force"], tmp_path)
+    alone = _replay("controller", fmus["SuspensionController"], spec.controller_parameters,
+                    fed, ["actuator_force"], tmp_path)
     np.testing.assert_array_equal(alone[1:, 0], r["controller.actuator_force"])
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -30,20 +31,23 @@ def baseline_fmu(fmus):
 
 def plain_loop(experiment: Experiment, params: BaselineParameters) -> dict:
     """The master's loop written out on the cores: plant outputs y(t_k), U(t_k) through the
-    delay buffer to the plant, the plant's x1, x2, x3, x4 and tire force to the controller,
-    both stepped."""
+    delay buffer to the plant (the delayed force and its slope over the step), the plant's
+    x1, x2, x3, x4 and tire force to the controller, both stepped."""
     n, h = experiment.check(), experiment.step
-    car, core = QuarterCar(QuarterCarParameters()), BaselineCore(params, h)
     buffer = DelayBuffer(experiment.delay, h)
+    # As the master does: the predictor told whether the force ramps.
+    params = dataclasses.replace(params, force_ramps=buffer.linear)
+    car, core = QuarterCar(QuarterCarParameters()), BaselineCore(params, h)
     z = np.asarray(experiment.road.height(np.arange(n + 1) * h), dtype=float)
     car.road_height, car.road_velocity = z[0], (z[1] - z[0]) / h
     y, command, rows = car.output_values(), 0.0, []
     for k in range(n + 1):
-        delayed = buffer.push(command)
+        delayed, rate = buffer.push_force(command)
         rows.append((*y, command, delayed))
         if k == n:
             break
-        car.force, car.road_height, car.road_velocity = delayed, z[k], (z[k + 1] - z[k]) / h
+        car.force, car.force_rate = delayed, rate
+        car.road_height, car.road_velocity = z[k], (z[k + 1] - z[k]) / h
         car.advance(h)
         command = core.step(y[I_X1], y[I_X2], y[I_X3], y[I_X4], y[I_F], h)
         y = car.output_values()
@@ -76,8 +80,8 @@ def test_fmu_loop_equals_the_plain_python_loop_of_the_cores(plant_fmu, baseline_
 
 def test_the_fmu_predicts_the_state_the_plant_reaches(plant_fmu, baseline_fmu):
     """Linear plant (k_sn = 0), flat road, from x1(0) = 5 cm: the state the FMU's law
-    acted on at t_k is the plant's state at t_k + 41 ms, the instant U(t_k+1) starts to
-    act (to the RK4 error of the plant)."""
+    acted on at t_k is the plant's state at t_k + 40 ms, where the force's ramp towards
+    U(t_k+1) starts (the master sets force_ramps; to the RK4 error of the plant)."""
     experiment = Experiment(road=FlatRoad(), stop_time=1.0, step=H, delay=0.04)
     result = run(plant_fmu, experiment, controller=ControllerFMU(baseline_fmu, {}),
                  plant_parameters={"k_sn": 0.0, "x1_0": 0.05})
@@ -86,7 +90,7 @@ def test_the_fmu_predicts_the_state_the_plant_reaches(plant_fmu, baseline_fmu):
                               result["wheel_displacement"], result["wheel_velocity"]])
     predicted = np.column_stack([result[f"predicted_{n}"] for n in (
         "suspension_stroke", "body_velocity", "tire_deflection", "wheel_velocity")])
-    error = np.abs(predicted[:-42] - actual[41:-1]).max(axis=0) / np.abs(actual).max(axis=0)
+    error = np.abs(predicted[:-41] - actual[40:-1]).max(axis=0) / np.abs(actual).max(axis=0)
     assert error.max() < 1e-6
     np.testing.assert_allclose(result["tire_deflection"][:-1], result["wheel_displacement"][:-1],
                                atol=1e-15)  # flat road: the deflection is x3

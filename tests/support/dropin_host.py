@@ -37,7 +37,7 @@ from fmpy.fmi2 import FMU2Slave
 STEP = 1e-3
 N_STEPS = 200
 SENSORS = ("body_displacement", "body_velocity", "body_acceleration")
-PLANT_INPUTS = ("road_height", "road_velocity", "actuator_force")
+PLANT_INPUTS = ("road_height", "road_velocity", "actuator_force", "actuator_force_rate")
 
 
 class Loaded:
@@ -48,6 +48,7 @@ class Loaded:
         self.md = read_model_description(path)
         self.dir = extract(path)
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.types = {v.name: v.type for v in self.md.modelVariables}
         self.outputs = [v.name for v in self.md.modelVariables if v.causality == "output"]
 
     def new(self, name: str, parameters: dict | None = None, inputs: dict | None = None):
@@ -58,7 +59,10 @@ class Loaded:
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
         for key, value in {**(parameters or {}), **(inputs or {})}.items():
-            fmu.setReal([self.vr[key]], [float(value)])
+            if self.types[key] == "Integer":
+                fmu.setInteger([self.vr[key]], [int(value)])
+            else:
+                fmu.setReal([self.vr[key]], [float(value)])
         fmu.exitInitializationMode()
         return fmu
 
