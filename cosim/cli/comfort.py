@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from cosim.cli.common import EXIT_OK, positive_float, positive_int, subcommand_parser
+from cosim.cli.common import (EXIT_OK, add_study_options, non_negative_float, positive_float,
+                              subcommand_parser)
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.study.comfort import ComfortSettings, comfort_runs, run_comfort
 
@@ -41,14 +42,9 @@ def add_parser(subparsers):
                    help="road seeds, comma separated (default: 0,1,2)")
     p.add_argument("--stop-time", type=positive_float, default=30.0, metavar="SECONDS",
                    help="length of every run [s] (default: 30)")
-    p.add_argument("--delay", type=positive_float, default=ComfortSettings.delay,
+    p.add_argument("--delay", type=non_negative_float, default=ComfortSettings.delay,
                    metavar="SECONDS", help="actuator input delay tau [s] (default: 0.04)")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                   help="parallel processes (default: the machine's cores)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="where to build the FMUs (default: OUT/fmus)")
-    p.add_argument("--out", default="comfort", metavar="DIR",
-                   help="output folder (default: comfort)")
+    add_study_options(p, "comfort")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return cmd_comfort
 

@@ -122,6 +122,21 @@ def subcommand_parser(subparsers, name: str, help: str, description: str,
     return p
 
 
+#: The help of --fmu-dir: studies that build their FMUs, and those that take prebuilt ones.
+BUILD_INTO = "where to build the FMUs (default: OUT/fmus)"
+PREBUILT_IN = "folder with prebuilt FMUs (default: build them into OUT/fmus)"
+
+
+def add_study_options(p: argparse.ArgumentParser, default_out: str,
+                      fmu_help: str = BUILD_INTO) -> None:
+    """What every study shares: its output folder, its parallel processes, its FMUs."""
+    p.add_argument("--out", default=default_out, metavar="DIR",
+                   help=f"output folder (default: {default_out})")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="parallel processes (default: the machine's cores)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help)
+
+
 def experiment_from(args) -> Experiment:
     """The experiment of the options :func:`add_experiment_options` added, checked."""
     road = make_road(args.road, speed=args.speed, duration=args.stop_time, seed=args.seed,

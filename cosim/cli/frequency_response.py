@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from cosim import defaults
-from cosim.cli.common import (EXIT_OK, fmu_paths, non_negative_float, positive_float,
-                              positive_int, subcommand_parser)
+from cosim.cli.common import (EXIT_OK, PREBUILT_IN, add_study_options, fmu_paths,
+                              non_negative_float, positive_float, positive_int,
+                              subcommand_parser)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS
 from cosim.engine.point import point_fmus
@@ -72,12 +73,7 @@ def add_parser(subparsers):
                    help=f"actuator input delay tau [s] (default: {defaults.DELAY:g})")
     p.add_argument("--step", type=positive_float, default=defaults.STEP, metavar="SECONDS",
                    help=f"communication step [s] (default: {defaults.STEP:g})")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                   help="parallel processes (default: the machine's cores)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
-    p.add_argument("--out", default="frequency_response", metavar="DIR",
-                   help="output folder (default: frequency_response)")
+    add_study_options(p, "frequency_response", PREBUILT_IN)
     return cmd_frequency_response
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from cosim.cli.common import EXIT_OK, positive_int, subcommand_parser
+from cosim.cli.common import EXIT_OK, add_study_options, subcommand_parser
 from cosim.study.reproduce import Settings, run_reproduction
 
 HELP = "run the paper's section IV comparison and write the figures, tables and report"
@@ -22,14 +22,9 @@ EXAMPLES = """\
 
 def add_parser(subparsers):
     p = subcommand_parser(subparsers, "reproduce", HELP, DESCRIPTION, EXAMPLES)
-    p.add_argument("--out", default="reproduction", metavar="DIR",
-                   help="output folder (default: reproduction)")
+    add_study_options(p, "reproduction")
     p.add_argument("--quick", action="store_true",
                    help="a short version: 2 s runs and a coarse delay grid")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                   help="parallel processes (default: the machine's cores)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="where to build the FMUs (default: OUT/fmus)")
     return cmd_reproduce
 
 

@@ -152,7 +152,11 @@ def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
     """Per controller: the conditions where it beats passive on comfort, and the cost."""
     by = {(c.controller, c.road_class, c.speed): c for c in cells}
     conditions = [(k, v) for k in settings.classes for v in settings.speeds]
-    out = []
+    passive_violations = [condition_key(k, v) for k, v in conditions if _violates(by[
+        ("passive", k, v)])]
+    out = [{"controller": "passive", "pr_violated_in": passive_violations,
+            "statement": f"passive (the reference): PR2 or PR3 violated in "
+                         f"{', '.join(passive_violations) or 'no condition'}."}]
     for name in settings.controllers[1:]:
         better, ratios = [], []
         costs = {"suspension_stroke_peak": [], "tire_load_ratio_peak": [],
@@ -167,8 +171,7 @@ def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
                 costs[metric].append(cell.mean(metric) / passive.mean(metric))
             if _beats(cell, passive):
                 better.append(condition_key(road_class, speed))
-            if cell.stats["suspension_stroke_peak"]["max"] >= Z_MAX or \
-                    cell.stats["tire_load_ratio_peak"]["max"] >= 1.0:
+            if _violates(cell):
                 violations.append(condition_key(road_class, speed))
         finite = [r for r in ratios if math.isfinite(r)]
         out.append({
@@ -193,6 +196,12 @@ def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
                 f"{', '.join(violations) if violations else 'no condition'}; "
                 f"{diverged} run(s) diverged or failed.")})
     return out
+
+
+def _violates(cell: Cell) -> bool:
+    """A seed's run broke PR2 (tire-load ratio >= 1) or PR3 (stroke >= z_max)."""
+    return (cell.stats["suspension_stroke_peak"]["max"] >= Z_MAX
+            or cell.stats["tire_load_ratio_peak"]["max"] >= 1.0)
 
 
 def cell_ratio(x: float) -> str:

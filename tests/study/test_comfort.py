@@ -45,6 +45,7 @@ def test_a_controller_beats_passive_only_beyond_the_spread_of_the_seeds():
              _cell("lqr-nopredict", 0.9, std=0.01, stroke=0.2),  # better, but PR3 violated
              _cell("ft", 2.0, tire=1.2)]
     found = {v["controller"]: v for v in verdicts(cells, settings)}
+    assert found["passive"]["pr_violated_in"] == []
     assert found["skyhook"]["beats_passive"] == ["C@20"]
     assert found["hybrid"]["beats_passive"] == []
     assert found["lqr"]["beats_passive"] == [] and found["lqr"]["runs_diverged"] == 1
