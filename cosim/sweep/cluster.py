@@ -1,4 +1,4 @@
-"""Running the points of a sweep on Dask (``dask.distributed``).
+"""Running the points of a sweep, or the trials of a tuning, on Dask (``dask.distributed``).
 
 Cluster
 -------
@@ -9,6 +9,9 @@ FMUs share one interpreter per process, so two runs must never overlap in one
 process: every run holds a process-wide lock, which makes a worker started
 with several threads safe too (it then runs one FMU run at a time; start
 remote workers with ``--nthreads 1`` and as many processes as cores).
+:class:`DaskRunner` holds one cluster for many batches of runs (``cosim tune`` runs a
+batch per generation of its search); :func:`run_on_dask` runs one batch on a runner of
+its own (``cosim sweep``).
 
 FMUs on the workers
 -------------------
@@ -160,39 +163,87 @@ def _error_record(exc: BaseException) -> dict:
             "worker": ""}
 
 
-def run_on_dask(task, runs: list, fmus: dict[str, str | Path], required: tuple[str, ...], *,
-                scheduler: str | None = None, workers: int | None = None, progress: bool = True,
-                worker_log_level: int | None = None):
-    """Run ``task(run, fmus)`` for every run (a :class:`cosim.sweep.spec.SweepRun`) on Dask;
-    ``task`` (a module-level function, sent by reference) returns the run's record.
+class DaskRunner:
+    """One Dask cluster, with the FMUs on its workers, for many batches of runs.
 
-    Returns
-    -------
-    records : list of dict or None
-        One record per run, in run order (None for a run not done when interrupted).
-    n_workers : int
-        Workers of the cluster when the runs were submitted.
-    interrupted : bool
-        True if Ctrl-C stopped the sweep (the runs finished so far are kept).
-    run_s : float
-        Wall time from the submission of the first run to the last result [s]
-        (without starting the cluster and sending the FMUs).
+    A context manager: entering it connects to ``scheduler`` (or starts a local cluster of
+    ``workers`` one-thread processes) and registers the :class:`FMUDistributor`; each
+    :meth:`map` then runs a batch on it; leaving it closes the client (and stops a local
+    cluster). ``cosim sweep`` runs one batch (:func:`run_on_dask`), ``cosim tune`` one per
+    generation of its search.
+
+    Parameters
+    ----------
+    fmus : dict
+        ``{model identifier: path}`` of the FMUs on the client.
+    required : tuple of str
+        The model identifiers the runs need (sent to every worker once).
+    scheduler, workers : optional
+        An existing scheduler's address, or the worker processes of a local cluster
+        (default: the machine's cores).
+    worker_log_level : int, optional
+        Level of the ``cosim`` logger on the workers.
     """
-    distributor = FMUDistributor(fmus, required, worker_log_level)
-    records: list[dict | None] = [None] * len(runs)
-    interrupted = False
-    with dask_client(scheduler, workers) as client:
-        client.register_plugin(distributor, name=distributor.name)
-        info = client.scheduler_info()["workers"]
+
+    def __init__(self, fmus: dict[str, str | Path], required: tuple[str, ...], *,
+                 scheduler: str | None = None, workers: int | None = None,
+                 worker_log_level: int | None = None):
+        self.distributor = FMUDistributor(fmus, required, worker_log_level)
+        self.scheduler, self.workers = scheduler, workers
+        self.client = None
+        self.n_workers = 0
+        self._context = None
+        self._batches = 0
+
+    def __enter__(self) -> "DaskRunner":
+        self._context = dask_client(self.scheduler, self.workers)
+        self.client = self._context.__enter__()
+        try:
+            self.client.register_plugin(self.distributor, name=self.distributor.name)
+            info = self.client.scheduler_info()["workers"]
+        except BaseException:
+            self.__exit__(None, None, None)
+            raise
+        self.n_workers = len(info)
         threaded = [w for w, i in info.items() if i.get("nthreads", 1) > 1]
         if threaded:
             logger.warning("%d Dask worker(s) have more than one thread; each runs one FMU run "
                            "at a time (start workers with --nthreads 1).", len(threaded))
+        return self
+
+    def __exit__(self, *exc_info):
+        context, self._context, self.client = self._context, None, None
+        if context is not None:
+            return context.__exit__(*exc_info)
+        return False
+
+    def map(self, task, runs: list, *, progress: bool = False, desc: str = "runs"):
+        """Run ``task(run, fmus)`` for every run (an object with an ``index``, such as a
+        :class:`cosim.sweep.spec.SweepRun`) on the cluster; ``task`` (a module-level
+        function, sent by reference) returns the run's record (a dict with ``error``).
+
+        Returns
+        -------
+        records : list of dict or None
+            One record per run, in run order, whatever order the workers finish in (None
+            for a run not done when interrupted); a task that raised (e.g. its worker
+            died) is recorded with that error.
+        interrupted : bool
+            True if Ctrl-C stopped the batch (the runs finished so far are kept).
+        run_s : float
+            Wall time from the submission of the first run to the last result [s].
+        """
+        if self.client is None:
+            raise CosimError("DaskRunner.map needs the runner entered (with DaskRunner(...)).")
+        self._batches += 1
+        key = self.distributor.key
+        records: list[dict | None] = [None] * len(runs)
+        interrupted = False
         submitted = time.perf_counter()
-        futures = {client.submit(run_remote, task, run, distributor.key, pure=False,
-                                 key=f"cosim-sweep-run-{run.index}-{distributor.key[:8]}"):
+        futures = {self.client.submit(run_remote, task, run, key, pure=False,
+                                      key=f"cosim-run-{self._batches}-{run.index}-{key[:8]}"):
                    i for i, run in enumerate(runs)}
-        bar = tqdm(total=len(runs), desc="sweep", unit="run", disable=not progress)
+        bar = tqdm(total=len(runs), desc=desc, unit="run", disable=not progress)
         errors = done = 0
         try:
             for future in as_completed(futures):
@@ -209,9 +260,32 @@ def run_on_dask(task, runs: list, fmus: dict[str, str | Path], required: tuple[s
                 bar.update()
         except KeyboardInterrupt:
             interrupted = True
-            client.cancel(list(futures))
-            logger.warning("sweep interrupted after %d of %d runs", done, len(runs))
+            self.client.cancel(list(futures))
+            logger.warning("interrupted after %d of %d runs", done, len(runs))
         finally:
             bar.close()
-        run_s = time.perf_counter() - submitted
-    return records, len(info), interrupted, run_s
+        return records, interrupted, time.perf_counter() - submitted
+
+
+def run_on_dask(task, runs: list, fmus: dict[str, str | Path], required: tuple[str, ...], *,
+                scheduler: str | None = None, workers: int | None = None, progress: bool = True,
+                worker_log_level: int | None = None):
+    """Run ``task(run, fmus)`` for every run (a :class:`cosim.sweep.spec.SweepRun`) on Dask,
+    one batch on a :class:`DaskRunner` of its own.
+
+    Returns
+    -------
+    records : list of dict or None
+        One record per run, in run order (None for a run not done when interrupted).
+    n_workers : int
+        Workers of the cluster when the runs were submitted.
+    interrupted : bool
+        True if Ctrl-C stopped the sweep (the runs finished so far are kept).
+    run_s : float
+        Wall time from the submission of the first run to the last result [s]
+        (without starting the cluster and sending the FMUs).
+    """
+    with DaskRunner(fmus, required, scheduler=scheduler, workers=workers,
+                    worker_log_level=worker_log_level) as runner:
+        records, interrupted, run_s = runner.map(task, runs, progress=progress, desc="sweep")
+    return records, runner.n_workers, interrupted, run_s
