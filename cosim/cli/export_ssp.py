@@ -10,7 +10,7 @@ from cosim.cli.common import EXIT_OK, add_experiment_options, experiment_from, s
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS, controller_parameters, fmu_of
 from cosim.engine.point import RunPoint
-from cosim.interop.ssp import PARAMETER_SET, components, export_ssp, loop_spec
+from cosim.interop.ssp import PARAMETER_SET, components, export_ssp, loop_spec, read_ssv
 
 #: Controllers an SSP can hold: those of a controller FMU (not passive).
 SSP_CONTROLLERS = tuple(name for name, preset in CONTROLLER_PRESETS.items() if preset)
@@ -24,6 +24,7 @@ connections and parameters, so that the loop runs without the cosim master."""
 EXAMPLES = """\
   cosim export-ssp                                          the paper's loop on the bump
   cosim export-ssp --controller nocomp --road iso8608-C --out nocomp.ssp
+  cosim export-ssp --parameters examples/ft_tuned.ssv --out ft_tuned.ssp
   python -m fmpy.ssp.simulation build/loop.ssp             (or: libcosim, Ecos, ...)"""
 
 
@@ -37,6 +38,10 @@ def add_parser(subparsers):
                         f"(default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a controller parameter, or an LQR weight lqr_* (repeatable)")
+    p.add_argument("--parameters", default=None, metavar="FILE.ssv",
+                   help="an SSP parameter set file of controller parameters, e.g. a Pareto "
+                        "point of cosim tune (DIR/pareto/<trial>.ssv); --set values win "
+                        "(default: none)")
     p.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE",
                    help="a plant parameter (repeatable)")
     add_experiment_options(p)
@@ -44,7 +49,8 @@ def add_parser(subparsers):
 
 
 def cmd_export_ssp(args) -> int:
-    controller = parse_settings(args.set)
+    controller = {**(read_ssv(args.parameters) if args.parameters else {}),
+                  **parse_settings(args.set)}
     plant = parse_settings(args.plant_set, "--plant-set")
     RunPoint(road=args.road, controller=args.controller, delay=args.delay, speed=args.speed,
              seed=args.seed, stop_time=args.stop_time, step=args.step,

@@ -322,13 +322,72 @@ def read_parameter_sets(ssp_path: str | Path, name: str = PARAMETER_SET) -> dict
     for comp in root.iter(_q("ssd", "Component")):
         values = out.setdefault(comp.get("name"), {})
         for pset in comp.iter(_q("ssv", "ParameterSet")):
-            if pset.get("name") != name:
-                continue
-            for p in pset.iter(_q("ssv", "Parameter")):
-                (typed,) = list(p)
-                type_ = typed.tag.split("}", 1)[1]
-                text = typed.get("value")
-                values[p.get("name")] = (float(text) if type_ == "Real" else
-                                         int(text) if type_ == "Integer" else
-                                         text == "true" if type_ == "Boolean" else text)
+            if pset.get("name") == name:
+                values.update(_typed_parameters(pset))
     return out
+
+
+def _typed_parameters(pset: ET.Element) -> dict:
+    """``{parameter: value}`` of an ``ssv:ParameterSet``, each value typed by its element
+    (Real float, Integer int, Boolean bool, String str)."""
+    values = {}
+    for p in pset.iter(_q("ssv", "Parameter")):
+        (typed,) = [child for child in p if child.tag.startswith("{" + NS["ssv"])]
+        type_ = typed.tag.split("}", 1)[1]
+        text = typed.get("value")
+        values[p.get("name")] = (float(text) if type_ == "Real" else
+                                 int(text) if type_ == "Integer" else
+                                 text == "true" if type_ == "Boolean" else text)
+    return values
+
+
+# -- parameter set files (.ssv) ------------------------------------------------------------
+def _ssv_type(value) -> str:
+    if isinstance(value, bool):
+        return "Boolean"
+    if isinstance(value, int):
+        return "Integer"
+    return "Real" if isinstance(value, float) else "String"
+
+
+def write_ssv(path: str | Path, parameters: dict, name: str, description: str = "") -> Path:
+    """Write ``parameters`` (``{name: value}``; float Real, int Integer, bool Boolean, str
+    String) as an SSP 1.0 parameter set file (``.ssv``, SystemStructureParameterValues),
+    with ``description`` (e.g. the command that made it) as its description attribute;
+    return the path.
+    Reals are written in their shortest round-trip form: :func:`read_ssv` gives back the
+    same floats."""
+    path = Path(path)
+    if path.suffix != ".ssv":
+        raise ConfigurationError(f"A parameter set file name must end in .ssv, got "
+                                 f"{str(path)!r}.")
+    _register_namespaces()
+    attrs = {"version": "1.0", "name": name, **({"description": description}
+                                                 if description else {})}
+    root = ET.Element(_q("ssv", "ParameterSet"), attrs)
+    plist = ET.SubElement(root, _q("ssv", "Parameters"))
+    for key, value in parameters.items():
+        p = ET.SubElement(plist, _q("ssv", "Parameter"), {"name": key})
+        ET.SubElement(p, _q("ssv", _ssv_type(value)), {"value": xml_value(value)})
+    ET.indent(root)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n")
+    return path
+
+
+def read_ssv(path: str | Path) -> dict:
+    """``{parameter: typed value}`` of an SSP parameter set file (``.ssv``), such as
+    ``cosim tune`` writes (``examples/ft_tuned.ssv``): the values to give a controller
+    (``cosim run --set``, ``export-ssp --parameters``, ``RunPoint(parameters=...)``)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ConfigurationError(f"Cannot read the parameter set {str(path)!r}: {exc}") from exc
+    if root.tag != _q("ssv", "ParameterSet"):
+        raise ConfigurationError(f"{str(path)!r} is not an SSP parameter set (its root is "
+                                 f"{root.tag!r}, not ssv:ParameterSet).")
+    try:
+        return _typed_parameters(root)
+    except (ValueError, TypeError) as exc:
+        raise ConfigurationError(f"The parameter set {str(path)!r} has a malformed "
+                                 f"parameter: {exc}") from exc
