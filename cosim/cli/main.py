@@ -33,6 +33,7 @@ SUBCOMMANDS = {
     "crosscheck": ("crosscheck", "write FMI cross-check artefacts (_in.csv, _ref.csv, "
                                  "_ref.opt)"),
     "frequency-response": ("frequency_response", "measure the transmissibility through the FMUs"),
+    "tune": ("tune", "search a controller's gains for stated objectives (Optuna, on Dask)"),
 }
 
 
