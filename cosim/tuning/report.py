@@ -15,16 +15,19 @@ from pathlib import Path
 from cosim.tuning.evaluate import CONSTRAINT_COLUMNS, Evaluation
 from cosim.tuning.outputs import reported_metrics, ssv_name
 from cosim.tuning.search import REFERENCES, Trial, TuningResult, pareto_front
+from fmu_controller.parameters import ControllerParameters
 
 __all__ = ["best_comfort", "write_report"]
 
 AW, X1 = "body_acceleration_wk_rms", "body_displacement_rms"
+_FT_DEFAULTS = {k: getattr(ControllerParameters(), k) for k in ("m_s_nominal", "k_s", "K",
+                                                                "Lambda")}
 #: Rows of the Pareto table in the report (the whole front is in pareto.csv).
 PARETO_ROWS = 25
 
 
 def _aw(ev: Evaluation) -> str:
-    return f"{ev.value(AW):.3f} m/s²"
+    return f"{ev.value(AW):.4f} m/s²"
 
 
 def _x1(ev: Evaluation) -> str:
@@ -96,6 +99,19 @@ def _answer_passive(result: TuningResult, passive: Evaluation) -> list[str]:
         else:
             lines.append(f"No feasible trial has {what}.")
     return lines
+
+
+def _structure(result: TuningResult, best: Trial) -> str:
+    """For the paper's controller: the sky-hook damping and sky spring its gains amount to
+    (:mod:`cosim.tuning.space`: U ~ -m_s (k_s + 1)(x2 + (K + Lambda) x1 + ...))."""
+    values = {**_FT_DEFAULTS, **dict(result.setup.scenario.controller_settings), **best.gains}
+    m_s, k_s = float(values["m_s_nominal"]), float(values["k_s"])
+    damping = m_s * (k_s + 1.0)
+    spring = damping * (float(values["K"]) + float(values["Lambda"]))
+    return (f"In the structure's terms (U ≈ −m_s (k_s + 1)(x2 + (K + Λ) x1 + KΛ ∫x1 + ∫e_u) "
+            f"while the FLS is nearly constant), trial {best.number} is a sky-hook damper of "
+            f"{damping:.0f} N·s/m with a sky spring of {spring:.0f} N/m; however small k_s, "
+            f"the damping stays above m_s = {m_s:.0f} N·s/m, and it acts through the delay.")
 
 
 def _answer_baseline(result: TuningResult, label: str, ref: Evaluation,
@@ -188,6 +204,8 @@ def report_text(result: TuningResult) -> str:
         lines += [f"Best comfort of all feasible trials: {_describe(best)}, a_w "
                   f"{_aw(best.evaluation)}, x1 RMS {_x1(best.evaluation)} ({where}); its "
                   f"run: `{scenario.run_command(name, best.gains)}`.", ""]
+        if name == "ft":
+            lines += [_structure(result, best), ""]
     baselines = [r for r in REFERENCES if r != "passive" and r != name and r in result.references]
     if baselines:
         lines += ["## Against the baselines", ""]

@@ -118,6 +118,9 @@ class TuningResult:
     """Wall time from entering the cluster to the last tell [s]."""
     run_s: float = 0.0
     """Wall time spent waiting for batches of runs [s]."""
+    busy_s: float = 0.0
+    """Sum of the runs' own wall times on their workers [s] (busy / (run_s * workers) is
+    how busy the workers were)."""
     n_workers: int = 0
     interrupted: bool = False
     reference_gains: dict[str, dict] = field(default_factory=dict)
@@ -216,8 +219,7 @@ def tune(setup: TuningSetup, fmus: dict, *, scheduler: str | None = None,
                                    f"{k}={v}" for k, v in RUN_ENVIRONMENT.items()))
             runs = _runs(setup, list(references.values()), 0)
             records, interrupted, run_s = runner.map(execute_run, runs)
-            result.n_runs += len(runs)
-            result.run_s += run_s
+            _count(result, records, run_s)
             result.references = {label: evaluate(group, setup.limits) for label, group in
                                  zip(references, _group(records))}
             while not interrupted and len(result.trials) < setup.trials:
@@ -226,8 +228,7 @@ def tune(setup: TuningSetup, fmus: dict, *, scheduler: str | None = None,
                 settings = [(setup.controller, dict(t.params), True) for t in asked]
                 runs = _runs(setup, settings, result.n_runs)
                 records, interrupted, run_s = runner.map(execute_run, runs)
-                result.n_runs += len(runs)
-                result.run_s += run_s
+                _count(result, records, run_s)
                 if interrupted:
                     break
                 for trial, (_, gains, _), group in zip(asked, settings, _group(records)):
@@ -241,6 +242,14 @@ def tune(setup: TuningSetup, fmus: dict, *, scheduler: str | None = None,
         bar.close()
     result.wall_s = time.perf_counter() - started
     return result
+
+
+def _count(result: TuningResult, records: list, run_s: float) -> None:
+    """Add a batch's runs and times to ``result``."""
+    result.n_runs += sum(1 for r in records if r is not None)
+    result.run_s += run_s
+    result.busy_s += sum(r["elapsed_s"] for r in records
+                         if r is not None and math.isfinite(r["elapsed_s"]))
 
 
 def _environment() -> dict:

@@ -72,7 +72,7 @@ def test_every_output_is_written(tuned):
     report = (out / "report.md").read_text()
     info = json.loads((out / "tune.json").read_text())
     passive = info["references"]["passive"]["metrics"]
-    assert f"a_w {passive['body_acceleration_wk_rms']:.3f} m/s²" in report
+    assert f"a_w {passive['body_acceleration_wk_rms']:.4f} m/s²" in report
     assert "## Against the baselines" in report and "**skyhook**" in report
     assert set(info["references"]) == {"passive", "ft (untuned)", "skyhook", "lqr"}
     pareto = _rows(out / "pareto.csv")
