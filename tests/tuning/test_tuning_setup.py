@@ -9,9 +9,11 @@ import shlex
 import sys
 
 import pytest
+from support.paths import REPO
 
 from cosim.cli.main import build_parser
 from cosim.cli.run import OPTION_DEFAULTS, _point, _resolve
+from cosim.interop.ssp import read_ssv
 from cosim.tuning.evaluate import (DELAY_FACTORS, RUN_ENVIRONMENT, UNSTABLE_VIOLATION,
                                    Limits, Scenario, evaluate)
 from cosim.tuning.search import TuningSetup, pareto_front
@@ -159,3 +161,11 @@ def test_the_run_command_of_a_trial_is_the_same_run(monkeypatch):
     assert problems == [] and set(values) == set(OPTION_DEFAULTS)
     assert point == scenario.point("ft", gains)
     assert dict(point.parameters)["K"] == 0.30000000000000004  # the float itself
+
+
+def test_the_shipped_tuned_gains_are_a_valid_ft_setting_inside_the_search_space():
+    values = read_ssv(REPO / "examples" / "ft_tuned.ssv")
+    space = {g.name: g for g in SEARCH_SPACES["ft"]}
+    assert set(values) == set(space)
+    assert all(space[k].low <= v <= space[k].high for k, v in values.items())
+    assert Scenario().point("ft", values).problems() == []
