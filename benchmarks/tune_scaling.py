@@ -6,9 +6,9 @@ batches of ``--batch``, sampler seed 0 -- run on a local cluster of 1 and of 2 w
 interleaved ``--repeats`` times. Printed per run: trials, runs (references included), the
 wall time (starting the cluster and sending the FMUs included), the time waiting for the
 batches, runs per second and how busy the workers were (the runs' own time over the
-waiting time and workers: a batch waits for its slowest run); then the best of the repeats and the scaling ratio (wall time
-on 1 worker over wall time on N). The trials of every run are checked to be identical
-(the result must not depend on the workers).
+waiting time and workers: a batch waits for its slowest run); then the best of the
+repeats and the scaling ratio (wall time on 1 worker over wall time on N). The trials of
+every run are checked to be identical (the result must not depend on the workers).
 
     python benchmarks/tune_scaling.py [--trials 20] [--batch 10] [--workers 1 2] [--repeats 1]
 """

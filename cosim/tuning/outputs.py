@@ -99,8 +99,8 @@ def write_pareto(result: TuningResult, out: Path) -> list[Path]:
         weights = (" for the LQR weights " + ", ".join(f"{k} = {v!r}" for k, v in
                                                        trial.gains.items())
                    if design_settings(setup.controller) else "")
-        description = (f"{setup.controller}: trial {trial.number} of {setup.command or 'cosim tune'}"
-                       f"{weights}; its nominal run: {command}")
+        description = (f"{setup.controller}: trial {trial.number} of "
+                       f"{setup.command or 'cosim tune'}{weights}; its nominal run: {command}")
         written.append(write_ssv(out / ssv_name(trial), parameter_set(result, trial.gains),
                                  f"{setup.controller}-trial-{trial.number}", description))
     columns = ["trial", *gains, *metrics, "ssv", "command"]
