@@ -95,10 +95,12 @@ def cost_matrices(A: np.ndarray, B: np.ndarray,
     C_a, D_a = A[1:2, :], B[1:2, :]
     C_s = np.array([[1.0, 0.0, 0.0, 0.0]])
     C_t = np.array([[0.0, 0.0, 1.0, 0.0]])
-    Q = (weights.q_acceleration * C_a.T @ C_a + weights.q_stroke * C_s.T @ C_s
-         + weights.q_tire * C_t.T @ C_t)
-    R = weights.q_acceleration * D_a.T @ D_a + weights.r_force
-    N = weights.q_acceleration * C_a.T @ D_a
+    # Each weight times a symmetric product, not (weight * C.T) @ C, which rounds the two
+    # triangles apart and leaves Q off-symmetric (python-control then refuses it).
+    Q = (weights.q_acceleration * (C_a.T @ C_a) + weights.q_stroke * (C_s.T @ C_s)
+         + weights.q_tire * (C_t.T @ C_t))
+    R = weights.q_acceleration * (D_a.T @ D_a) + weights.r_force
+    N = weights.q_acceleration * (C_a.T @ D_a)
     return Q, R, N
 
 

@@ -73,6 +73,7 @@ from time import perf_counter
 from typing import Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from cosim.engine.delay import DelayBuffer, coupling_steps_for
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
@@ -197,6 +198,10 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
     controller = controller if controller is not None else ForceCommand.passive()
     buffer = DelayBuffer(experiment.delay, experiment.step, force_interpolation)
     instances: list[FMUInstance] = []
+    # One BLAS thread while the FMUs run: the controller's matrix products round differently
+    # with several (a_w in the 14th digit), and they are too small to gain from threads.
+    # So a run gives the same bits in any process, on Dask's single-threaded workers too.
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         plant = FMUInstance(plant_fmu, "plant")
         instances.append(plant)
@@ -214,6 +219,7 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
     finally:
         for inst in reversed(instances):
             inst.free()
+        blas.restore_original_limits()
 
 
 class _Wiring:

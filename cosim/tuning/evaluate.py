@@ -37,7 +37,7 @@ from cosim import defaults
 from cosim.engine.point import PLANT_PREFIX, RunPoint
 from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
 
-__all__ = ["DEFAULT_FORCE_LIMIT", "DELAY_FACTORS", "Evaluation", "Limits", "RUN_ENVIRONMENT",
+__all__ = ["DEFAULT_FORCE_LIMIT", "DELAY_FACTORS", "Evaluation", "Limits",
            "Scenario", "UNSTABLE_VIOLATION", "evaluate"]
 
 #: Actual delay over nominal delay of the three runs of a setting (the first is nominal).
@@ -50,12 +50,6 @@ UNSTABLE_VIOLATION = 1.0
 DEFAULT_FORCE_LIMIT = 3000.0
 #: Digits kept of a scaled delay (0.04 * 0.75 is 0.03).
 DELAY_DIGITS = 12
-#: The environment of the runs: single-threaded BLAS, as Dask's nanny starts its workers
-#: (``distributed.nanny.pre-spawn-environ``). The controller's matrix products round
-#: differently with several BLAS threads (a_w differs in the 14th digit), so a trial's
-#: ``cosim run`` command sets the same, and reproduces the trial's metrics exactly on any
-#: number of cores.
-RUN_ENVIRONMENT = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 @dataclass(frozen=True)
@@ -95,10 +89,10 @@ class Scenario:
 
     def run_command(self, controller: str, gains: dict | None = None) -> str:
         """The shell command of the nominal run of ``gains`` (the fixed settings included):
-        ``cosim run`` in :data:`RUN_ENVIRONMENT`; it reproduces the run's metrics exactly."""
+        a ``cosim run`` that reproduces the run's metrics exactly (every run takes one BLAS
+        thread, :func:`cosim.engine.master.run`, as on the Dask workers)."""
         point = self.point(controller, gains)
-        words = [f"{k}={v}" for k, v in RUN_ENVIRONMENT.items()]
-        words += ["cosim", "run", "--controller", controller, "--road", point.road, "--speed",
+        words = ["cosim", "run", "--controller", controller, "--road", point.road, "--speed",
                  repr(point.speed), "--stop-time", repr(point.stop_time), "--seed",
                  str(point.seed), "--delay", repr(point.delay), "--step", repr(point.step)]
         for name, value in point.plant_parameters:

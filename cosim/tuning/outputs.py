@@ -128,7 +128,7 @@ def summary(result: TuningResult) -> dict:
                        for label, ev in result.references.items()},
         "trials_done": len(result.trials), "feasible": len(result.feasible),
         "pareto": [t.number for t in result.pareto()], "runs": result.n_runs,
-        "workers": result.n_workers, "worker_environment": result.worker_environment,
+        "workers": result.n_workers,
         "wall_s": result.wall_s, "run_s": result.run_s, "busy_s": result.busy_s,
         "interrupted": result.interrupted,
     }

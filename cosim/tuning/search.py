@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import time
 from dataclasses import dataclass, field
 
@@ -28,7 +27,7 @@ from cosim.errors import ConfigurationError, SettingsError
 from cosim.sweep.cluster import DaskRunner
 from cosim.sweep.execute import execute_run
 from cosim.sweep.spec import SweepRun
-from cosim.tuning.evaluate import (DELAY_FACTORS, RUN_ENVIRONMENT, Evaluation, Limits,
+from cosim.tuning.evaluate import (DELAY_FACTORS, Evaluation, Limits,
                                    Scenario, evaluate)
 from cosim.tuning.space import (DEFAULT_OBJECTIVES, SEARCH_SPACES, TUNABLE, Gain,
                                 objective_problems, search_space)
@@ -124,8 +123,6 @@ class TuningResult:
     n_workers: int = 0
     interrupted: bool = False
     reference_gains: dict[str, dict] = field(default_factory=dict)
-    worker_environment: dict[str, dict] = field(default_factory=dict)
-    """Worker address -> its values of :data:`RUN_ENVIRONMENT`."""
 
     @property
     def feasible(self) -> list[Trial]:
@@ -209,14 +206,6 @@ def tune(setup: TuningSetup, fmus: dict, *, scheduler: str | None = None,
         with DaskRunner(fmus, required, scheduler=scheduler, workers=workers,
                         worker_log_level=worker_log_level) as runner:
             result.n_workers = runner.n_workers
-            result.worker_environment = runner.client.run(_environment)
-            unlike = [w for w, env in result.worker_environment.items()
-                      if env != RUN_ENVIRONMENT]
-            if unlike:
-                logger.warning("%d Dask worker(s) do not run single-threaded BLAS (%s); a "
-                               "trial's cosim run command may then differ from it in the "
-                               "last digits.", len(unlike), ", ".join(
-                                   f"{k}={v}" for k, v in RUN_ENVIRONMENT.items()))
             runs = _runs(setup, list(references.values()), 0)
             records, interrupted, run_s = runner.map(execute_run, runs)
             _count(result, records, run_s)
@@ -250,11 +239,6 @@ def _count(result: TuningResult, records: list, run_s: float) -> None:
     result.run_s += run_s
     result.busy_s += sum(r["elapsed_s"] for r in records
                          if r is not None and math.isfinite(r["elapsed_s"]))
-
-
-def _environment() -> dict:
-    """On a worker: the values of the variables of :data:`RUN_ENVIRONMENT`."""
-    return {name: os.environ.get(name) for name in RUN_ENVIRONMENT}
 
 
 def _tell(study, trial, evaluation: Evaluation, objectives) -> None:

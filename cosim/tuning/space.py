@@ -44,12 +44,7 @@ trial. Only their ratios shape the gain (scaling all four by one factor changes 
 so ``lqr_q_acceleration`` is held at its Bryson default (4 s^4/m^2) and the other three,
 ``lqr_q_stroke``, ``lqr_q_tire`` and ``lqr_r_force``, range from 0.001 to 1000 times
 theirs: every ratio of the four is reached once, without a redundant direction.
-``r_force`` far up brings the gain towards zero (passive). Holding ``q_acceleration``
-also keeps the design working: ``cost_matrices`` forms ``q_a * C_a.T @ C_a`` as
-``(q_a * C_a.T) @ C_a``, whose rounding leaves Q asymmetric by an ulp for most values of
-``q_a`` (not for a power of two such as 4), and ``control.lqr`` then refuses Q ("Q must be
-a symmetric matrix"; 71 of 200 random weight sets with ``q_a`` from 0.01 to 100 times
-its default).
+``r_force`` far up brings the gain towards zero (passive).
 """
 
 from __future__ import annotations

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from cosim.engine.controllers import make_controller, with_lqr_gain
-from cosim.engine.lqr import LqrWeights, design_lqr
+from cosim.engine.lqr import LqrWeights, cost_matrices, design_lqr
 from cosim.errors import ConfigurationError
+from fmu_baseline.model import linear_model
 from fmu_baseline.parameters import DEFAULT_LQR_GAIN, GAIN_NAMES, BaselineParameters
 from fmu_plant.quarter_car import STANDARD_GRAVITY, QuarterCarParameters
 
@@ -72,3 +73,15 @@ def test_make_controller_designs_the_gain_from_the_settings(tmp_path):
 def test_a_bad_design_is_a_configuration_error(values, fragment):
     with pytest.raises(ConfigurationError, match=fragment):
         with_lqr_gain(values)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_cost_matrices_are_symmetric_for_any_weights(seed):
+    """Weights that are not powers of two once left Q off-symmetric by a rounding step,
+    which python-control refuses ("Q must be a symmetric matrix")."""
+    rng = np.random.default_rng(seed)
+    weights = LqrWeights(*(10.0 ** rng.uniform(-3, 3, size=4)))
+    A, B, _ = linear_model(*BaselineParameters().model)
+    Q, _, _ = cost_matrices(A, B, weights)
+    assert np.array_equal(Q, Q.T)
+    assert all(np.isfinite(design_lqr(weights=weights)))

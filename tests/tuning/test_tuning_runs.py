@@ -82,14 +82,15 @@ def test_every_output_is_written(tuned):
 
 
 def _shell(command: str, *extra: str, cwd: Path) -> int:
-    """Run a ``NAME=VALUE ... cosim ...`` command line as a shell would, with this
-    interpreter's ``cosim``, in a fresh process."""
+    """Run a ``cosim ...`` command line as a shell would, with this interpreter's
+    ``cosim``, in a fresh process -- with several BLAS threads allowed, which the run must
+    not depend on."""
     words = shlex.split(command)
-    n = next(i for i, w in enumerate(words) if "=" not in w)
-    environment = dict(w.split("=", 1) for w in words[:n])
-    assert words[n] == "cosim"
-    return subprocess.run([sys.executable, "-m", "cosim", *words[n + 1:], *extra], cwd=cwd,
-                          env={**os.environ, **environment}, timeout=RUN_TIMEOUT).returncode
+    assert words[0] == "cosim"
+    environment = {k: v for k, v in os.environ.items()
+                   if k not in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    return subprocess.run([sys.executable, "-m", "cosim", *words[1:], *extra], cwd=cwd,
+                          env=environment, timeout=RUN_TIMEOUT).returncode
 
 
 def test_a_pareto_rows_command_reproduces_its_metrics_exactly(tuned, fmu_dir, tmp_path):

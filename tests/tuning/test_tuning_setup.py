@@ -14,7 +14,8 @@ from support.paths import REPO
 from cosim.cli.main import build_parser
 from cosim.cli.run import OPTION_DEFAULTS, _point, _resolve
 from cosim.interop.ssp import read_ssv
-from cosim.tuning.evaluate import (DELAY_FACTORS, RUN_ENVIRONMENT, UNSTABLE_VIOLATION,
+from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
+from cosim.tuning.evaluate import (DELAY_FACTORS, UNSTABLE_VIOLATION,
                                    Limits, Scenario, evaluate)
 from cosim.tuning.search import TuningSetup, pareto_front
 from cosim.tuning.space import SEARCH_SPACES, objective_problems, search_space
@@ -97,7 +98,7 @@ def test_a_well_behaved_setting_is_feasible():
     assert ev.feasible and ev.violated == [] and ev.error == ""
     assert ev.violations["pr2"] == pytest.approx(-0.5)
     assert ev.violations["force"] == pytest.approx(800.0 - 3000.0)
-    assert ev.violations["stable_1.25"] == pytest.approx(-0.1 - 0.2)
+    assert ev.violations["stable_1.25"] == pytest.approx(-0.1 - GROWTH_RATE_LIMIT)
     assert ev.constraints["stable_0.75"] is True
     assert ev.value("body_acceleration_wk_rms") == 0.6
 
@@ -115,7 +116,7 @@ def test_each_constraint_makes_a_setting_infeasible():
     growing = _metrics(suspension_stroke_growth_rate=0.5, stable=False)
     slow = evaluate(_records(ok, growing, ok), Limits())
     assert slow.violated == ["stable_0.75"]
-    assert slow.violations["stable_0.75"] == pytest.approx(0.3)
+    assert slow.violations["stable_0.75"] == pytest.approx(0.5 - GROWTH_RATE_LIMIT)
     diverged = _metrics(suspension_stroke_growth_rate=math.nan, stable=False, diverged=True)
     fast = evaluate(_records(ok, ok, diverged), Limits())
     assert fast.violated == ["stable_1.25"]
@@ -149,10 +150,7 @@ def test_the_run_command_of_a_trial_is_the_same_run(monkeypatch):
                         plant_settings=(("x1_0", 0.0), ("k_t", 190000.0)))
     gains = {"K": 0.1 + 0.2, "k_s": 7.123456789012345}
     command = scenario.run_command("ft", gains)
-    words = shlex.split(command)
-    environment = [f"{k}={v}" for k, v in RUN_ENVIRONMENT.items()]
-    assert words[:len(environment)] == environment  # single-threaded BLAS, as on Dask
-    argv = words[len(environment):]
+    argv = shlex.split(command)
     assert argv[:2] == ["cosim", "run"]
     monkeypatch.setattr(sys, "argv", argv)
     args = build_parser("run").parse_args(argv[1:])
