@@ -8,6 +8,7 @@ import dataclasses
 from cosim.cli.common import (EXIT_OK, add_study_options, non_negative_float, positive_float,
                               subcommand_parser)
 from cosim.errors import ConfigurationError, SettingsError
+from cosim.interop.ssp import read_ssv
 from cosim.study.comfort import ComfortSettings, comfort_runs, run_comfort
 
 HELP = "compare the controllers' comfort and road holding from rest on ISO 8608 roads"
@@ -20,7 +21,7 @@ D at 10, 20, 30 m/s, 30 s, seeds 0-2, tau = 40 ms). Writes OUT/report.md (verdic
 beats passive on a_w, at what cost), OUT/summary.csv (mean and spread over the seeds),
 OUT/runs.csv, OUT/comfort.json and OUT/figures/comfort_pareto.png."""
 EXAMPLES = """\
-  cosim comfort                                    the full study (189 runs of 30 s)
+  cosim comfort --tuned examples/ft_tuned.ssv      the full study with tuned ft (189 runs)
   cosim comfort --classes C --speeds 20 --seeds 0,1 --stop-time 10 --out comfort_c"""
 
 
@@ -44,6 +45,10 @@ def add_parser(subparsers):
                    help="length of every run [s] (default: 30)")
     p.add_argument("--delay", type=non_negative_float, default=ComfortSettings.delay,
                    metavar="SECONDS", help="actuator input delay tau [s] (default: 0.04)")
+    p.add_argument("--tuned", default=None, metavar="FILE.ssv",
+                   help="also run the paper's controller with these gains as ft-tuned (an "
+                        "SSP parameter set, e.g. examples/ft_tuned.ssv from cosim tune) "
+                        "(default: none)")
     add_study_options(p, "comfort")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return cmd_comfort
@@ -54,7 +59,8 @@ def settings_from(args) -> ComfortSettings:
     settings = ComfortSettings(
         classes=tuple(c.strip().upper() for c in args.classes.split(",") if c.strip()),
         speeds=_list(float, args.speeds, "--speeds"), seeds=_list(int, args.seeds, "--seeds"),
-        stop_time=args.stop_time, delay=args.delay, workers=args.workers)
+        stop_time=args.stop_time, delay=args.delay, workers=args.workers,
+        tuned=tuple(read_ssv(args.tuned).items()) if args.tuned else ())
     problems = [f"--{name}: give at least one value." for name in ("classes", "speeds", "seeds")
                 if not getattr(settings, name)]
     if not problems:

@@ -9,7 +9,10 @@ import math
 
 import pytest
 
+from support.paths import REPO
+
 from cosim.cli.main import main
+from cosim.interop.ssp import read_ssv
 from cosim.study.comfort import (COLUMNS, TUNED, Cell, ComfortSettings, comfort_runs,
                                  verdicts)
 
@@ -61,16 +64,20 @@ def test_a_short_study_through_the_fmus(tmp_path, fmus, capsys):
     out = tmp_path / "comfort"
     code = main(["comfort", "--classes", "C", "--speeds", "20", "--seeds", "0,1",
                  "--stop-time", "5", "--quiet", "--out", str(out),
+                 "--tuned", str(REPO / "examples" / "ft_tuned.ssv"),
                  "--fmu-dir", str(fmus["QuarterCarPlant"].parent)])
     assert code == 0
     summary = json.loads((out / "comfort.json").read_text())
-    assert summary["runs"] == 12
+    assert summary["runs"] == 14
     cells = {c["controller"]: c for c in summary["cells"]}
-    assert set(cells) == {"passive", "skyhook", "hybrid", "lqr", "lqr-nopredict", "ft"}
+    assert set(cells) == {"passive", "skyhook", "hybrid", "lqr", "lqr-nopredict", "ft",
+                          "ft-tuned"}
+    assert dict(summary["settings"]["tuned"])["K"] == read_ssv(
+        REPO / "examples" / "ft_tuned.ssv")["K"]
     assert cells["passive"]["stats"]["actuator_force_rms"]["mean"] == 0.0
     with (out / "runs.csv").open(newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == 12
+    assert len(rows) == 14
     # The summary's mean is the mean of the per-run rows.
     ft = [float(r["body_acceleration_wk_rms"]) for r in rows if r["controller"] == "ft"]
     assert cells["ft"]["stats"]["body_acceleration_wk_rms"]["mean"] == pytest.approx(
