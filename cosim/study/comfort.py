@@ -13,10 +13,11 @@ out: it diverges at τ = 40 ms (the reproduction's baseline table).
 
 Per controller and condition (class, speed): the mean and the spread (standard deviation,
 minimum, maximum) over the seeds of a_w (ISO 2631-1 W_k), VDV, x1 RMS, the stroke peak
-against z_max, the tire-load ratio peak and its time over 1, the force RMS and peak. A
-diverged or failed run is counted and left out of the means. The verdicts are computed:
-for each controller, in how many conditions its a_w is below passive's by more than the
-spread over the seeds and 1 %, and what that costs (stroke, tire load, force).
+against z_max, the tire-load ratio peak and the share of samples at or over 1, the force
+RMS and peak. A diverged or failed run is counted and left out of the means. The verdicts
+are computed: for each controller, in how many conditions its a_w is below passive's by
+more than the spread over the seeds and 1 %, and what that costs (stroke, tire load,
+force).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ TUNED = "ft-tuned"
 COLUMNS = (("body_acceleration_wk_rms", "a_w (m/s²)"), ("vdv", "VDV (m/s^1.75)"),
            ("body_displacement_rms", "x1 RMS (m)"), ("suspension_stroke_peak", "stroke peak (m)"),
            ("tire_load_ratio_peak", "tire-load peak"),
-           ("tire_load_ratio_time_over_1", "time tire-load ≥ 1"),
+           ("tire_load_ratio_time_over_1", "share of samples tire-load ≥ 1"),
            ("actuator_force_rms", "force RMS (N)"), ("actuator_force_peak", "force peak (N)"))
 
 
