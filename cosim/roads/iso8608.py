@@ -120,9 +120,12 @@ DEFAULT_N_COMPONENTS = 1000
 #: Default length of the half-cosine fade-in, in m (0.4 s at 12.5 m/s).
 DEFAULT_FADE_IN_LENGTH = 5.0
 
-#: Largest number of (sample, component) pairs evaluated at once; bounds the
-#: memory of the synthesis to about 32 MB of float64 temporaries.
+#: Largest number of (sample, component) pairs tabulated; bounds the memory of the
+#: synthesis's tables to about 32 MB of float64.
 _CHUNK_ELEMENTS = 4_000_000
+
+#: Samples per block of the on-demand synthesis (fewer when there are many components).
+_BLOCK_SAMPLES = 256
 
 #: Relative tolerance when counting samples, so that a length that is a whole
 #: multiple of the spacing includes its end point despite rounding.
@@ -414,18 +417,47 @@ class ProfileSynthesis:
         self.wavenumbers = 2.0 * np.pi * n_i
         self.spacing = float(spacing)
         self.fade_in_length = float(fade_in_length)
-        self._chunk = max(1, _CHUNK_ELEMENTS // n_i.size)
+        self._block = max(1, min(_BLOCK_SAMPLES, _CHUNK_ELEMENTS // (2 * n_i.size)))
+        self._rotations: tuple[np.ndarray, np.ndarray] | None = None
 
     def samples(self, k0: int, k1: int) -> np.ndarray:
-        """Heights [m] of the samples ``k0 <= k < k1`` at ``x_k = k * spacing``."""
+        """Heights [m] of the samples ``k0 <= k < k1`` at ``x_k = k * spacing``.
+
+        The sum of sinusoids is evaluated a block of B samples at a time by the angle
+        addition sin(a_i + θ_ij) = sin a_i cos θ_ij + cos a_i sin θ_ij, with a_i the phase of
+        component i at the block's first sample and θ_ij = 2π n_i j·spacing its advance over
+        the block's j-th sample, tabulated once: two products of a (B × K) table with a
+        vector per block instead of B·K sines, about 20 times faster than evaluating every
+        sine (the synthesis was most of the cost of a long drive on an ISO road). The
+        values differ from the sines evaluated one by one by rounding only (below 1e-15 m
+        near the start, growing with the distance as the rounding of the phase itself
+        does). Blocks start at multiples of B and are always evaluated whole, with
+        ``einsum`` (one thread, a fixed order of summation), so a sample's value depends on
+        its index alone, not on the range asked for or on the BLAS in use.
+        """
+        if k1 <= k0:
+            return np.empty(0)
+        block = self._block
+        cos_table, sin_table = self._rotation_tables()
+        q0, q1 = k0 // block, (k1 - 1) // block + 1
+        z = np.empty((q1 - q0) * block)
+        for q in range(q0, q1):
+            phase = self.wavenumbers * (self.spacing * float(q * block)) + self.phases
+            row = (q - q0) * block
+            z[row:row + block] = (np.einsum("ji,i->j", cos_table, self.amplitudes * np.sin(phase))
+                                  + np.einsum("ji,i->j", sin_table,
+                                              self.amplitudes * np.cos(phase)))
         x = self.spacing * np.arange(k0, k1, dtype=float)
-        z = np.empty(x.size)
-        for start in range(0, x.size, self._chunk):
-            stop = min(start + self._chunk, x.size)
-            arguments = np.multiply.outer(x[start:stop], self.wavenumbers)
-            arguments += self.phases
-            z[start:stop] = np.sin(arguments) @ self.amplitudes
-        return z * half_cosine_ramp(x, self.fade_in_length)
+        start = k0 - q0 * block
+        return z[start:start + x.size] * half_cosine_ramp(x, self.fade_in_length)
+
+    def _rotation_tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """cos θ_ij and sin θ_ij over one block (built on first use)."""
+        if self._rotations is None:
+            advance = np.multiply.outer(self.spacing * np.arange(self._block, dtype=float),
+                                        self.wavenumbers)
+            self._rotations = (np.cos(advance), np.sin(advance))
+        return self._rotations
 
     def height(self, x) -> np.ndarray:
         """The profile at distances ``x >= 0`` [m], linear between samples (vectorised)."""

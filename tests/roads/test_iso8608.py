@@ -153,3 +153,42 @@ def test_on_demand_synthesis_gives_the_synthesised_profile():
     # Far along the road, without evaluating what lies before.
     far = synthesis.height(np.array([45_000.0, 45_000.013]))
     assert np.all(np.isfinite(far)) and far[0] != far[1]
+
+
+def _sines_one_by_one(synthesis, k0, k1):
+    """The module's formula evaluated sine by sine (the reference of the block evaluation)."""
+    x = synthesis.spacing * np.arange(k0, k1, dtype=float)
+    arguments = np.multiply.outer(x, synthesis.wavenumbers) + synthesis.phases
+    return (np.sin(arguments) @ synthesis.amplitudes) * iso8608.half_cosine_ramp(
+        x, synthesis.fade_in_length)
+
+
+def test_block_evaluation_equals_the_sum_of_sines():
+    """The angle-addition blocks of ProfileSynthesis give the sum of sines to rounding: near
+    the start to 1e-15 m, 45 km along the road within the worst case of the phase's own
+    rounding there (1e-10 m; measured 2e-13 m, against a profile of 1e-2 m)."""
+    from cosim.roads.iso8608 import ProfileSynthesis
+
+    synthesis = ProfileSynthesis("C", 4)
+    near = synthesis.samples(0, 3000)
+    np.testing.assert_allclose(near, _sines_one_by_one(synthesis, 0, 3000), rtol=0, atol=1e-15)
+    k_far = 2_250_000  # 45 km
+    far = synthesis.samples(k_far, k_far + 600)
+    reference = _sines_one_by_one(synthesis, k_far, k_far + 600)
+    phase_rounding = (np.finfo(float).eps * synthesis.wavenumbers.max() * 45_000.0
+                      * synthesis.amplitudes.sum())
+    assert np.max(np.abs(far - reference)) <= phase_rounding
+    assert np.std(reference) > 1e-3
+
+
+def test_a_sample_does_not_depend_on_the_range_asked_for():
+    """A sample's height is a function of its index alone (the master asks for a block of
+    steps at a time, a CSV export for the whole road): bitwise equal however it is split."""
+    from cosim.roads.iso8608 import ProfileSynthesis
+
+    synthesis = ProfileSynthesis("B", 9)
+    whole = synthesis.samples(100, 2100)
+    pieces = [synthesis.samples(a, b) for a, b in ((100, 101), (101, 357), (357, 512),
+                                                   (512, 1999), (1999, 2100))]
+    np.testing.assert_array_equal(np.concatenate(pieces), whole)
+    assert synthesis.samples(700, 700).size == 0
