@@ -120,12 +120,9 @@ DEFAULT_N_COMPONENTS = 1000
 #: Default length of the half-cosine fade-in, in m (0.4 s at 12.5 m/s).
 DEFAULT_FADE_IN_LENGTH = 5.0
 
-#: Largest number of (sample, component) pairs tabulated; bounds the memory of the
-#: synthesis's tables to about 32 MB of float64.
-_CHUNK_ELEMENTS = 4_000_000
-
-#: Samples per block of the on-demand synthesis (fewer when there are many components).
-_BLOCK_SAMPLES = 256
+#: Samples per block of the synthesis, fewer where its two tables (block x components
+#: float64 each) would hold more than _CHUNK_ELEMENTS numbers (32 MB).
+_BLOCK_SAMPLES, _CHUNK_ELEMENTS = 256, 4_000_000
 
 #: Relative tolerance when counting samples, so that a length that is a whole
 #: multiple of the spacing includes its end point despite rounding.
@@ -270,7 +267,8 @@ def _component_frequencies(n_min: float, n_max: float, n_components: int) -> tup
 
 
 def half_cosine_ramp(x: np.ndarray, fade_in_length: float) -> np.ndarray:
-    r"""Return the fade-in weight :math:`r(x)` used by :func:`synthesize_profile`.
+    r"""The fade-in weights :math:`r(x)` of :func:`synthesize_profile`, between 0 and 1,
+    with the shape of ``x``.
 
     .. math::
 
@@ -286,17 +284,11 @@ def half_cosine_ramp(x: np.ndarray, fade_in_length: float) -> np.ndarray:
         Distances in m (non-negative).
     fade_in_length : float
         Ramp length :math:`L_f` in m.
-
-    Returns
-    -------
-    numpy.ndarray
-        The weights, between 0 and 1, with the shape of ``x``.
     """
     x = np.asarray(x, dtype=float)
     if fade_in_length <= 0.0:
         return np.ones_like(x)
-    ramp = 0.5 * (1.0 - np.cos(np.pi * np.clip(x, 0.0, fade_in_length) / fade_in_length))
-    return ramp
+    return 0.5 * (1.0 - np.cos(np.pi * np.clip(x, 0.0, fade_in_length) / fade_in_length))
 
 
 def synthesize_profile(
@@ -343,10 +335,8 @@ def synthesize_profile(
         same profile, and the global NumPy random state is neither used nor
         changed.
     spacing : float, optional
-        Distance between samples in m; 0.02 m by default, which resolves the
-        shortest default wavelength (0.353 m) with 17.7 samples, so linear
-        interpolation errs by at most 1.6 % of that component's amplitude.
-        Must be below ``1/(2 n_max)``.
+        Distance between samples in m (:data:`DEFAULT_SPACING`, 0.02 m, says why);
+        must be below ``1/(2 n_max)``.
     n_min, n_max : float, optional
         Synthesised band in cycles/m; 0.011 to 2.83 cycles/m by default (the
         ISO 8608 octave-band range, wavelengths 91 m to 0.35 m).
@@ -374,8 +364,8 @@ def synthesize_profile(
 
     Notes
     -----
-    The sum is evaluated in chunks of samples, so memory stays bounded
-    (about 32 MB of temporaries) whatever the length.
+    Evaluated by :meth:`ProfileSynthesis.samples`, in blocks with tables of at most
+    about 32 MB whatever the length.
     """
     problems = _check_synthesis_arguments(length, spacing, n_min, n_max, n_components, fade_in_length)
     if problems:
@@ -393,11 +383,8 @@ def synthesize_profile(
 
 
 class ProfileSynthesis:
-    """The profile of :func:`synthesize_profile` (same arguments but the length), evaluated
-    on demand: any range of its samples, or its piecewise-linear interpolant at any
-    distance, without holding the whole road. A drive of any length then needs bounded
-    memory; the values are those :func:`synthesize_profile` returns.
-    """
+    """The profile of :func:`synthesize_profile` (same arguments but the length) on demand:
+    any range of samples, or the linear interpolant at any distance, in bounded memory."""
 
     def __init__(self, road_class: str, seed: int, spacing: float = DEFAULT_SPACING,
                  n_min: float = DEFAULT_N_MIN, n_max: float = DEFAULT_N_MAX,
@@ -423,17 +410,11 @@ class ProfileSynthesis:
     def samples(self, k0: int, k1: int) -> np.ndarray:
         """Heights [m] of the samples ``k0 <= k < k1`` at ``x_k = k * spacing``.
 
-        The sum of sinusoids is evaluated a block of B samples at a time by the angle
-        addition sin(a_i + θ_ij) = sin a_i cos θ_ij + cos a_i sin θ_ij, with a_i the phase of
-        component i at the block's first sample and θ_ij = 2π n_i j·spacing its advance over
-        the block's j-th sample, tabulated once: two products of a (B × K) table with a
-        vector per block instead of B·K sines, about 20 times faster than evaluating every
-        sine (the synthesis was most of the cost of a long drive on an ISO road). The
-        values differ from the sines evaluated one by one by rounding only (below 1e-15 m
-        near the start, growing with the distance as the rounding of the phase itself
-        does). Blocks start at multiples of B and are always evaluated whole, with
-        ``einsum`` (one thread, a fixed order of summation), so a sample's value depends on
-        its index alone, not on the range asked for or on the BLAS in use.
+        By blocks of B samples: sin(a_i + θ_ij) = sin a_i cos θ_ij + cos a_i sin θ_ij, a_i
+        the phase at the block's start, θ_ij = 2π n_i j·spacing tabulated once, so a block
+        costs two (B × K) products instead of B·K sines (20 times faster; equal to the sines
+        to rounding). Blocks start at multiples of B, are evaluated whole and summed by
+        ``einsum`` (one thread, fixed order): a sample depends on its index alone.
         """
         if k1 <= k0:
             return np.empty(0)
@@ -452,10 +433,8 @@ class ProfileSynthesis:
         return z[start:start + x.size] * half_cosine_ramp(x, self.fade_in_length)
 
     def _rotation_tables(self) -> tuple[np.ndarray, np.ndarray]:
-        """cos θ_ij and sin θ_ij over one block (built on first use)."""
-        if self._rotations is None:
-            advance = np.multiply.outer(self.spacing * np.arange(self._block, dtype=float),
-                                        self.wavenumbers)
+        if self._rotations is None:  # cos θ_ij and sin θ_ij of one block, on first use
+            advance = np.multiply.outer(self.spacing * np.arange(self._block), self.wavenumbers)
             self._rotations = (np.cos(advance), np.sin(advance))
         return self._rotations
 

@@ -3,7 +3,8 @@ with the force held over each step (``force_interpolation = "hold"``, so the pla
 ``actuator_force_rate`` stays 0 and the master gives the controller
 ``coupling_delay_steps = 1``) reproduces, column by column and bit for bit, the results the
 code had before the second-order scheme existed. The fingerprints were recorded from that
-code (commit cb9ea14) by the command in ``tests/support/first_order_record.py``."""
+code (commit cb9ea14, with the current ISO 8608 road synthesis) by the command in
+``tests/support/first_order_record.py``."""
 
 from __future__ import annotations
 

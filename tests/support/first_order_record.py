@@ -4,11 +4,16 @@ second-order scheme existed (commit cb9ea14), against which
 force held over each step (``force_interpolation = "hold"``) still gives bitwise the same
 results.
 
-Regenerate (only if the first-order path is meant to change) from a checkout of that
-commit, with this file of the current tree::
+Regenerate (only if the first-order path or its inputs are meant to change) from a
+checkout of that commit with the current tree's road synthesis (the road is an input of
+the loop, not part of its scheme: the block synthesis of ISO 8608 roads, which came later,
+changes the rough-lane road by rounding and with it the recorded runs on it; the runs on
+the bump were recorded again with it and came out the same), with this file of the current
+tree::
 
     git archive cb9ea14 | tar -x -C /tmp/first-order
-    cd /tmp/first-order && PYTHONPATH=/tmp/first-order \\
+    cp <repo>/cosim/roads/iso8608.py /tmp/first-order/cosim/roads/
+    cd /tmp/first-order && OPENBLAS_NUM_THREADS=1 PYTHONPATH=/tmp/first-order \\
         python <repo>/tests/support/first_order_record.py <repo>/tests/engine/data/first_order.json
 
 The script uses only what both versions have (``RunPoint``, ``run_point``,
