@@ -412,7 +412,7 @@ class ProfileSynthesis:
 
         By blocks of B samples: sin(a_i + θ_ij) = sin a_i cos θ_ij + cos a_i sin θ_ij, a_i
         the phase at the block's start, θ_ij = 2π n_i j·spacing tabulated once, so a block
-        costs two (B × K) products instead of B·K sines (20 times faster; equal to the sines
+        costs two (B × K) products instead of B·K sines (16 times faster; equal to the sines
         to rounding). Blocks start at multiples of B, are evaluated whole and summed by
         ``einsum`` (one thread, fixed order): a sample depends on its index alone.
         """
