@@ -405,7 +405,9 @@ class ProfileSynthesis:
         self.spacing = float(spacing)
         self.fade_in_length = float(fade_in_length)
         self._block = max(1, min(_BLOCK_SAMPLES, _CHUNK_ELEMENTS // (2 * n_i.size)))
-        self._rotations: tuple[np.ndarray, np.ndarray] | None = None
+        # cos θ_ij and sin θ_ij over one block (see samples)
+        advance = np.multiply.outer(self.spacing * np.arange(self._block), self.wavenumbers)
+        self._cos_table, self._sin_table = np.cos(advance), np.sin(advance)
 
     def samples(self, k0: int, k1: int) -> np.ndarray:
         """Heights [m] of the samples ``k0 <= k < k1`` at ``x_k = k * spacing``.
@@ -418,8 +420,7 @@ class ProfileSynthesis:
         """
         if k1 <= k0:
             return np.empty(0)
-        block = self._block
-        cos_table, sin_table = self._rotation_tables()
+        block, cos_table, sin_table = self._block, self._cos_table, self._sin_table
         q0, q1 = k0 // block, (k1 - 1) // block + 1
         z = np.empty((q1 - q0) * block)
         for q in range(q0, q1):
@@ -431,12 +432,6 @@ class ProfileSynthesis:
         x = self.spacing * np.arange(k0, k1, dtype=float)
         start = k0 - q0 * block
         return z[start:start + x.size] * half_cosine_ramp(x, self.fade_in_length)
-
-    def _rotation_tables(self) -> tuple[np.ndarray, np.ndarray]:
-        if self._rotations is None:  # cos θ_ij and sin θ_ij of one block, on first use
-            advance = np.multiply.outer(self.spacing * np.arange(self._block), self.wavenumbers)
-            self._rotations = (np.cos(advance), np.sin(advance))
-        return self._rotations
 
     def height(self, x) -> np.ndarray:
         """The profile at distances ``x >= 0`` [m], linear between samples (vectorised)."""
