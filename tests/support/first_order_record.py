@@ -52,6 +52,9 @@ RUNS = {
 #: What the current code needs on top of RUNS for the first-order path.
 NEW_SETTINGS = {"controller": {"integrator": "euler"}, "run": {"force_interpolation": "hold"}}
 
+#: Where the recorded runs' road synthesis came from (the docstring's regeneration).
+ROAD_SYNTHESIS = "the current cosim/roads/iso8608.py (block synthesis, after cb9ea14)"
+
 #: Columns whose last value is recorded as a number too.
 LAST_VALUES = ("body_displacement", "body_acceleration", "actuator_force", "W_norm")
 
@@ -116,8 +119,10 @@ def main(path: str) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip() or "cb9ea14"
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps({"recorded_from": commit, "platform": platform_tag(),
-                                      "runs": runs}, indent=1) + "\n")
+    Path(path).write_text(json.dumps({"recorded_from": commit,
+                                      "road_synthesis_from": ROAD_SYNTHESIS,
+                                      "platform": platform_tag(), "runs": runs},
+                                     indent=1) + "\n")
 
 
 if __name__ == "__main__":
