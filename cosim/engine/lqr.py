@@ -39,7 +39,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from fmu_baseline.model import linear_model
@@ -112,6 +111,8 @@ def design_lqr(params: BaselineParameters = _NOMINAL,
     problems = weights.validate()
     if problems:
         raise ValueError(" ".join(problems))
+    import control  # imported here: it takes seconds, and only an LQR design needs it
+
     A, B, _ = linear_model(*params.model)
     Q, R, N = cost_matrices(A, B, weights)
     K, _, _ = control.lqr(A, B, Q, R, N)
