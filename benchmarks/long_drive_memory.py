@@ -1,38 +1,79 @@
-"""Peak memory of a streamed run: 60 s against 3600 s of simulated time at 1 kHz.
+"""Peak memory and wall time of streamed long drives: 60 s against 3600 s of simulated time
+at 1 kHz, optionally against the code of another revision, alternating.
 
-Each drive runs in a fresh process (``cosim run``, which streams ``result.csv`` in chunks);
-the benchmark prints each process's peak resident memory, the wall time, and checks that the
-result file holds every row. ISO 8608 roads are evaluated on demand, a chunk at a time, so
-neither the results nor the road grow with the drive.
+Each drive runs in a fresh process (``cosim run`` with its defaults: ``result.csv``, streamed
+in chunks, and ``run.png``); the benchmark prints each process's own peak resident memory
+(``os.wait4``), its wall time, and checks that the result file holds every row. ISO 8608
+roads are evaluated on demand, a chunk at a time, so neither the results nor the road grow
+with the drive.
 
-Run: ``python benchmarks/long_drive_memory.py [--controller ft] [--road iso8608-C]``
-(the hour takes several minutes).
+With ``--reference REV`` the same drives also run on the code of revision ``REV`` of this
+repository (``git archive``, its FMUs built by its own ``cosim build``), alternating with the
+current code and swapping the order every round (reference first, then current first), and
+the benchmark prints the ratio of each pair and their median. A speed-up is judged by those
+ratios: this machine's speed drifts by a factor of two within minutes, so wall times of
+different days, or even of different quarters of an hour, do not compare.
+
+Run: ``python benchmarks/long_drive_memory.py [--controller ft] [--road iso8608-C]
+[--durations 60,3600] [--reference cb9ea14 --rounds 2]`` (the hour takes several minutes a
+drive).
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parents[1]
 
-def drive(seconds: float, controller: str, road: str, fmu_dir: str, out: Path) -> tuple:
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "cosim", "run", "--controller", controller,
-                           "--road", road, "--stop-time", str(seconds), "--fmu-dir", fmu_dir,
-                           "--out", str(out)], capture_output=True, text=True)
-    wall = time.perf_counter() - t0
+
+def drive(seconds: float, controller: str, road: str, fmu_dir: Path, out: Path,
+          pythonpath: Path) -> tuple[float, float, int]:
+    """``(peak RSS [MB], wall [s], rows of result.csv)`` of one ``cosim run`` in a fresh
+    process that imports the project from ``pythonpath``."""
+    env = {**os.environ, "PYTHONPATH": str(pythonpath)}
+    out.mkdir(parents=True, exist_ok=True)
+    with (out / "stdout.txt").open("wb") as so, (out / "stderr.txt").open("wb") as se:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", "--controller",
+                                 controller, "--road", road, "--stop-time", str(seconds),
+                                 "--fmu-dir", str(fmu_dir), "--out", str(out)],
+                                stdout=so, stderr=se, env=env, cwd=out)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode != 0:
-        raise SystemExit(proc.stderr)
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        raise SystemExit(f"cosim run (the code in {pythonpath}) exited with "
+                         f"{proc.returncode}:\n{(out / 'stderr.txt').read_text()}")
     with (out / "result.csv").open() as fh:
         rows = sum(1 for _ in fh) - 1
-    return max(peak, before) / 1024, wall, rows
+    return usage.ru_maxrss / 1024, wall, rows
+
+
+def checkout(revision: str, work: Path) -> tuple[Path, Path]:
+    """The code of ``revision`` in ``work/reference`` and its FMUs in ``work/reference_fmus``."""
+    code, fmus = work / "reference", work / "reference_fmus"
+    code.mkdir(parents=True)
+    try:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", revision],
+                                 capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as exc:
+        detail = getattr(exc, "stderr", b"") or str(exc).encode()
+        raise SystemExit(f"--reference {revision}: git archive failed: "
+                         f"{detail.decode(errors='replace').strip()}") from None
+    subprocess.run(["tar", "-x", "-C", str(code)], input=archive, check=True)
+    env = {**os.environ, "PYTHONPATH": str(code)}
+    built = subprocess.run([sys.executable, "-m", "cosim", "build", "--out", str(fmus)],
+                           capture_output=True, text=True, env=env, cwd=code)
+    if built.returncode != 0:
+        raise SystemExit(f"--reference {revision}: cosim build failed:\n{built.stderr}")
+    return code, fmus
 
 
 def main(argv=None):
@@ -40,18 +81,42 @@ def main(argv=None):
     parser.add_argument("--controller", default="ft")
     parser.add_argument("--road", default="iso8608-C")
     parser.add_argument("--durations", default="60,3600", help="simulated seconds, comma separated")
+    parser.add_argument("--reference", metavar="REV",
+                        help="also drive the code of this git revision, alternating")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="drives of each duration per code (default 1)")
     args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    durations = [float(s) for s in args.durations.split(",")]
+    import cosim
     from cosim.build.fmus import build_all
 
     work = Path(tempfile.mkdtemp(prefix="long_drive_"))
-    fmu_dir = str(next(iter(build_all(work / "fmus").values())).parent)
-    print(f"controller {args.controller}, road {args.road}, h = 1 ms")
-    for seconds in (float(s) for s in args.durations.split(",")):
-        # ru_maxrss of RUSAGE_CHILDREN is the largest child so far: run the short drive first.
-        peak, wall, rows = drive(seconds, args.controller, args.road, fmu_dir,
-                                 work / f"run_{seconds:g}")
-        print(f"  {seconds:7.0f} s simulated: peak RSS {peak:7.1f} MB, {wall:7.1f} s wall, "
-              f"{rows} rows (expected {round(seconds * 1000) + 1})")
+    # The drives import the project from where this process did (the checkout or the install).
+    current = Path(cosim.__file__).resolve().parents[1]
+    codes = {"current": (current, next(iter(build_all(work / "fmus").values())).parent)}
+    if args.reference:
+        codes["reference"] = checkout(args.reference, work)
+    print(f"controller {args.controller}, road {args.road}, h = 1 ms"
+          + (f"; reference: revision {args.reference}" if args.reference else ""))
+    for seconds in durations:
+        walls: dict[str, list[float]] = {name: [] for name in codes}
+        for i in range(args.rounds):
+            order = list(codes) if i % 2 == 0 else list(reversed(codes))
+            for name in order:
+                pythonpath, fmu_dir = codes[name]
+                peak, wall, rows = drive(seconds, args.controller, args.road, fmu_dir,
+                                         work / f"{name}_{seconds:g}_{i}", pythonpath)
+                walls[name].append(wall)
+                print(f"  {name:9s} {seconds:7.0f} s simulated: peak RSS {peak:7.1f} MB, "
+                      f"{wall:7.1f} s wall, {rows} rows (expected {round(seconds * 1000) + 1})",
+                      flush=True)
+        if args.reference:
+            ratios = [r / c for r, c in zip(walls["reference"], walls["current"])]
+            print(f"  {seconds:g} s: reference / current wall per round "
+                  f"{', '.join(f'{r:.3f}' for r in ratios)}; median {statistics.median(ratios):.3f}",
+                  flush=True)
 
 
 if __name__ == "__main__":
