@@ -114,9 +114,9 @@ def main(argv=None):
                       flush=True)
         if args.reference:
             ratios = [r / c for r, c in zip(walls["reference"], walls["current"])]
-            print(f"  {seconds:g} s: reference / current wall per round "
-                  f"{', '.join(f'{r:.3f}' for r in ratios)}; median {statistics.median(ratios):.3f}",
-                  flush=True)
+            listed = ", ".join(f"{r:.3f}" for r in ratios)
+            print(f"  {seconds:g} s: reference / current wall per round {listed}; median "
+                  f"{statistics.median(ratios):.3f}", flush=True)
 
 
 if __name__ == "__main__":
