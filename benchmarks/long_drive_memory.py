@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -53,6 +54,7 @@ def drive(seconds: float, controller: str, road: str, fmu_dir: Path, out: Path,
                          f"{proc.returncode}:\n{(out / 'stderr.txt').read_text()}")
     with (out / "result.csv").open() as fh:
         rows = sum(1 for _ in fh) - 1
+    shutil.rmtree(out)  # the hour's result.csv is about 0.7 GB
     return usage.ru_maxrss / 1024, wall, rows
 
 
@@ -76,23 +78,11 @@ def checkout(revision: str, work: Path) -> tuple[Path, Path]:
     return code, fmus
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--controller", default="ft")
-    parser.add_argument("--road", default="iso8608-C")
-    parser.add_argument("--durations", default="60,3600", help="simulated seconds, comma separated")
-    parser.add_argument("--reference", metavar="REV",
-                        help="also drive the code of this git revision, alternating")
-    parser.add_argument("--rounds", type=int, default=1,
-                        help="drives of each duration per code (default 1)")
-    args = parser.parse_args(argv)
-    if args.rounds < 1:
-        parser.error(f"--rounds must be >= 1, got {args.rounds}")
-    durations = [float(s) for s in args.durations.split(",")]
+def drives(args, durations: list[float], work: Path) -> None:
+    """Build, check out, drive and print (see the module docstring)."""
     import cosim
     from cosim.build.fmus import build_all
 
-    work = Path(tempfile.mkdtemp(prefix="long_drive_"))
     # The drives import the project from where this process did (the checkout or the install).
     current = Path(cosim.__file__).resolve().parents[1]
     codes = {"current": (current, next(iter(build_all(work / "fmus").values())).parent)}
@@ -117,6 +107,26 @@ def main(argv=None):
             listed = ", ".join(f"{r:.3f}" for r in ratios)
             print(f"  {seconds:g} s: reference / current wall per round {listed}; median "
                   f"{statistics.median(ratios):.3f}", flush=True)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controller", default="ft")
+    parser.add_argument("--road", default="iso8608-C")
+    parser.add_argument("--durations", default="60,3600", help="simulated seconds, comma separated")
+    parser.add_argument("--reference", metavar="REV",
+                        help="also drive the code of this git revision, alternating")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="drives of each duration per code (default 1)")
+    args = parser.parse_args(argv)
+    if args.rounds < 1:
+        parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    durations = [float(s) for s in args.durations.split(",")]
+    work = Path(tempfile.mkdtemp(prefix="long_drive_"))
+    try:
+        drives(args, durations, work)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
 
 
 if __name__ == "__main__":
