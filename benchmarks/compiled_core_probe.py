@@ -141,24 +141,27 @@ def compiled_step(njit):
 
 
 def numpy_steps(params, h, measurements, V, r):
-    """The project's code over the measurements; returns W_hat and the time per step."""
+    """The project's code over the measurements, Phi and Phi_f in four rows that take turns
+    with the parity of k as in :class:`fmu_controller.core.AdaptiveSuspensionController`
+    (no copies); returns W_hat, the time per step and the estimator."""
     basis = FuzzyBasis(params.fls_centres, params.fls_width, params.fls_input_scaling)
     estimator = FiniteTimeEstimator.from_parameters(params, h)
     filt = lowpass_coefficients(params.kappa, h, params.filter_hold)
-    n = params.n_rules
-    rows = np.zeros((4, n))  # Phi_f, Phi_{k-1}, Phi_k, new Phi_f, as the core keeps them
-    weights = np.array([filt.a, filt.b1, filt.b0])
-    ends = np.zeros((2, n))
+    rows = np.zeros((4, params.n_rules))
+    # per parity: (Phi_k, the filter's bound dot, its inputs, Phi_f before, Phi_f after)
+    turns = ((rows[2], np.array([filt.a, filt.b1, filt.b0]).dot, rows[0:3], rows[0], rows[3]),
+             (rows[1], np.array([filt.b0, filt.b1, filt.a]).dot, rows[1:4], rows[3], rows[0]))
+    ends = rows[::3]  # Phi_f before and after the step, in either turn
     t0 = time.perf_counter()
     for k in range(len(measurements)):
-        basis.evaluate(measurements[k], rows[2])
+        Phi, filter_dot, inputs, before, after = turns[k % 2]
+        basis.evaluate(measurements[k], Phi)
         if k:
-            weights.dot(rows[0:3], rows[3])
-            ends[0], ends[1] = rows[0], rows[3]
+            filter_dot(inputs, after)
             estimator.accumulate_midpoint(ends, V[k], V[k - 1])
-            rows[0] = rows[3]
-        estimator.update(rows[2], r[k])
-        rows[1] = rows[2]
+        else:
+            np.copyto(after, before)
+        estimator.update(Phi, r[k])
     return estimator.W_hat.copy(), (time.perf_counter() - t0) / len(measurements), estimator
 
 
