@@ -46,12 +46,12 @@ def drive(seconds: float, controller: str, road: str, fmu_dir: Path, out: Path,
                                  controller, "--road", road, "--stop-time", str(seconds),
                                  "--fmu-dir", str(fmu_dir), "--out", str(out)],
                                 stdout=so, stderr=se, env=env, cwd=out)
-        _, status, usage = os.wait4(proc.pid, 0)
+        _, status, usage = os.wait4(proc.pid, 0)  # this child's own rusage
         wall = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode != 0:
+    code = proc.returncode = os.waitstatus_to_exitcode(status)  # reaped: Popen must not wait
+    if code != 0:
         raise SystemExit(f"cosim run (the code in {pythonpath}) exited with "
-                         f"{proc.returncode}:\n{(out / 'stderr.txt').read_text()}")
+                         f"{code}:\n{(out / 'stderr.txt').read_text()}")
     with (out / "result.csv").open() as fh:
         rows = sum(1 for _ in fh) - 1
     shutil.rmtree(out)  # the hour's result.csv is about 0.7 GB
