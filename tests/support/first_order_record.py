@@ -1,30 +1,34 @@
-"""Fingerprints of the first-order closed loop, recorded from the code before the
-second-order scheme existed (commit cb9ea14), against which
+"""Reference values of the first-order closed loop, against which
 ``tests/engine/test_first_order_path.py`` checks that ``integrator = "euler"`` with the
-force held over each step (``force_interpolation = "hold"``) still gives bitwise the same
-results.
+force held over each step (``force_interpolation = "hold"``) still gives what it gave.
 
-Regenerate (only if the first-order path or its inputs are meant to change) from a
-checkout of that commit with the current tree's road synthesis (the road is an input of
-the loop, not part of its scheme: the block synthesis of ISO 8608 roads, which came later,
-changes the rough-lane road by rounding and with it the recorded runs on it; the runs on
-the bump were recorded again with it and came out the same), with this file of the current
-tree::
+The references are readable CSV files in the FMI cross-check style (quoted header, ``time``
+first, ``%.16g``), one per run in ``tests/engine/data/first_order/``: the master's scalar
+columns every :data:`EVERY` steps, and for the runs marked so the plain loop of the cores
+(``<run>.plain.csv``). They are compared with a tolerance (the test says why), not bitwise:
+bits depend on the processor (numpy's SIMD reductions and OpenBLAS's kernels sum in other
+orders on other CPUs).
 
-    git archive cb9ea14 | tar -x -C /tmp/first-order
-    cp <repo>/cosim/roads/iso8608.py /tmp/first-order/cosim/roads/
-    cd /tmp/first-order && OPENBLAS_NUM_THREADS=1 PYTHONPATH=/tmp/first-order \\
-        python <repo>/tests/support/first_order_record.py <repo>/tests/engine/data/first_order.json
+History: the first-order path was recorded as SHA-256 digests from commit cb9ea14 (the code
+before the second-order scheme), and the current code reproduced them bit for bit on the
+machine they were recorded on. The CSV files were then written from commit 29e602c (the last
+commit with the digests, whose test passed there), so they hold the same numbers.
 
-The script uses only what both versions have (``RunPoint``, ``run_point``,
-``run_plain``); the test passes the new settings on top (:data:`NEW_SETTINGS`).
+Regenerate (only if the first-order path or its inputs are meant to change) from a commit,
+with this file of the current tree::
+
+    python tests/support/first_order_record.py --commit 29e602c tests/engine/data/first_order
+
+The script exports that commit with ``git archive``, builds its FMUs with its own code and
+runs :data:`RUNS` there (it uses only what every version since cb9ea14 has: ``RunPoint``,
+``run_point``, ``run_plain``). Without ``--commit`` it records the working tree.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import platform
+import argparse
+import csv
+import os
 import subprocess
 import sys
 import tempfile
@@ -52,32 +56,29 @@ RUNS = {
 #: What the current code needs on top of RUNS for the first-order path.
 NEW_SETTINGS = {"controller": {"integrator": "euler"}, "run": {"force_interpolation": "hold"}}
 
-#: Where the recorded runs' road synthesis came from (the docstring's regeneration).
-ROAD_SYNTHESIS = "the current cosim/roads/iso8608.py (block synthesis, after cb9ea14)"
+#: A row of the references every EVERY steps (and the last row always).
+EVERY = 20
 
-#: Columns whose last value is recorded as a number too.
-LAST_VALUES = ("body_displacement", "body_acceleration", "actuator_force", "W_norm")
+def recorded_columns(signals) -> list[str]:
+    """The master's columns that are recorded: every scalar signal (the 64 weights enter
+    through W_norm and through the force they produce)."""
+    return [c for c in signals if not c.startswith("W_hat[")]
 
-#: The plain loop's columns that both versions have.
+
+#: The plain loop's columns that every version has.
 PLAIN_COLUMNS = ("time", "body_displacement", "body_acceleration", "tire_force",
                  "actuator_force", "actuator_force_delayed")
 
 
-def platform_tag() -> dict:
-    """Where bitwise results are comparable: the same numpy (and its BLAS), CPU and Python."""
-    return {"numpy": np.__version__, "machine": platform.machine(),
-            "python": platform.python_version()}
-
-
-def fingerprint(values) -> str:
-    """SHA-256 of the little-endian float64 bytes of ``values``."""
-    return hashlib.sha256(np.ascontiguousarray(values, dtype="<f8").tobytes()).hexdigest()
+def sample_rows(n: int) -> np.ndarray:
+    """Indices of the rows kept of a run of ``n`` rows: every EVERY-th and the last."""
+    return np.unique(np.r_[np.arange(0, n, EVERY), n - 1])
 
 
 def record(fmus: dict, extra_parameters: dict | None = None, extra_options: dict | None = None,
            names=None) -> dict:
-    """``{run: {"master": {column: sha256}, "plain": {...}, "last": {...}}}`` of RUNS (or
-    of the runs ``names``)."""
+    """``{run: {"master": {column: array}, "plain": {column: array}}}`` of RUNS (or of the
+    runs ``names``), full length; :func:`write` keeps the sampled rows."""
     from cosim.engine.plain_loop import run_plain
     from cosim.engine.point import RunPoint, run_point
     from fmu_controller.parameters import ControllerParameters
@@ -91,12 +92,9 @@ def record(fmus: dict, extra_parameters: dict | None = None, extra_options: dict
         parameters.update(extra_parameters or {})
         point = RunPoint(**settings, parameters=tuple(parameters.items()))
         result = run_point(point, fmus, **(extra_options or {}))
-        entry = {"master": {"time": fingerprint(result.time)},
-                 "last": {"time": float(result.time[-1])}}
-        for column, values in result.signals.items():
-            entry["master"][column] = fingerprint(values)
-            if column in LAST_VALUES:  # to see what changed, should a fingerprint differ
-                entry["last"][column] = float(values[-1]) if np.isfinite(values[-1]) else None
+        entry = {"master": {"time": np.asarray(result.time, dtype=float)}}
+        for column in recorded_columns(result.signals):
+            entry["master"][column] = np.asarray(result.signals[column], dtype=float)
         if plain:
             values = {"tau_nominal": point.delay, "law": "ft", **parameters}
             if point.controller != "ft":
@@ -105,25 +103,60 @@ def record(fmus: dict, extra_parameters: dict | None = None, extra_options: dict
             run_options = {"force_interpolation": extra_options["force_interpolation"]} \
                 if extra_options else {}
             columns = run_plain(point.experiment(), ControllerParameters(**values), **run_options)
-            entry["plain"] = {c: fingerprint(columns[c]) for c in PLAIN_COLUMNS}
+            entry["plain"] = {c: np.asarray(columns[c], dtype=float) for c in PLAIN_COLUMNS}
         out[name] = entry
     return out
 
 
-def main(path: str) -> None:
+def write_csv(path: Path, columns: dict) -> None:
+    """FMI cross-check style: quoted header, ``time`` first, ``%.16g`` (round-trips)."""
+    names = list(columns)
+    rows = sample_rows(len(columns["time"]))
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, quoting=csv.QUOTE_NONE, lineterminator="\n")
+        f.write(",".join(f'"{n}"' for n in names) + "\n")
+        for i in rows:
+            writer.writerow(["%.16g" % columns[n][i] for n in names])
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """``{column: values}`` of a reference file (``nan`` where a run had NaN)."""
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        names = next(reader)
+        data = np.array([[float(v) for v in row] for row in reader], dtype=float)
+    return {n: data[:, i] for i, n in enumerate(names)}
+
+
+def write(runs: dict, folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, entry in runs.items():
+        write_csv(folder / f"{name}.csv", entry["master"])
+        if "plain" in entry:
+            write_csv(folder / f"{name}.plain.csv", entry["plain"])
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("out", type=Path, help="folder of the reference CSV files")
+    parser.add_argument("--commit", help="record this commit (git archive) instead of the tree")
+    args = parser.parse_args(argv)
+    out = args.out.resolve()
+    if args.commit:
+        repo = Path(__file__).resolve().parents[2]
+        with tempfile.TemporaryDirectory() as tmp:
+            archive = subprocess.run(["git", "-C", str(repo), "archive", args.commit],
+                                     check=True, capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", tmp], input=archive, check=True)
+            env = {**os.environ, "PYTHONPATH": tmp, "OPENBLAS_NUM_THREADS": "1"}
+            subprocess.run([sys.executable, __file__, str(out)], cwd=tmp, env=env, check=True)
+        return
     from cosim.build.fmus import build_all
 
     with tempfile.TemporaryDirectory() as tmp:
         fmus = {k: str(v) for k, v in build_all(Path(tmp)).items()}
-        runs = record(fmus)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip() or "cb9ea14"
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps({"recorded_from": commit,
-                                      "road_synthesis_from": ROAD_SYNTHESIS,
-                                      "platform": platform_tag(), "runs": runs},
-                                     indent=1) + "\n")
+        write(record(fmus, NEW_SETTINGS["controller"], NEW_SETTINGS["run"]), out)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    main()
