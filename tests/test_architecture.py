@@ -16,10 +16,9 @@ import ast
 from pathlib import Path
 
 from cosim.build import FMU_SOURCES
-from support.paths import REPO
+from support.paths import PACKAGES, REPO, project_files
 
-PROJECT = ("cosim", "fmu_common", "fmu_controller", "fmu_plant", "fmu_road", "fmu_delay",
-           "fmu_baseline", "road_data")
+PROJECT = PACKAGES
 MAX_LINES = 450
 #: The command line: the `cosim` package entry point and cosim.cli.
 CLI = ("cosim.cli", "cosim.__main__")
@@ -28,7 +27,9 @@ CLI = ("cosim.cli", "cosim.__main__")
 def _modules() -> dict[str, Path]:
     out = {}
     for root in PROJECT:
-        for path in (REPO / root).rglob("*.py"):
+        for path in sorted((REPO / root).rglob("*.py")):
+            if "__pycache__" in path.parts:
+                continue
             parts = path.relative_to(REPO).with_suffix("").parts
             name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
             out[name] = path
@@ -146,13 +147,22 @@ def test_an_fmu_package_imports_only_what_its_fmu_bundles():
 
 def test_no_source_file_is_over_450_lines():
     long = []
-    for path in REPO.rglob("*.py"):
-        if ".git" in path.parts or "build" in path.relative_to(REPO).parts[:1]:
-            continue
+    for path in project_files("*.py"):
         n = len(path.read_text().splitlines())
         if n > MAX_LINES:
             long.append(f"{path.relative_to(REPO)}: {n} lines")
     assert long == []
+
+
+def test_the_tree_walk_sees_the_project_files_only(tmp_path):
+    """A virtual environment, a build output or any other folder a user keeps inside the
+    checkout is not the project's: the walks of these tests never enter it."""
+    for name in (".venv/lib/site.py", "venv/lib/site.py", "build/fmus/x.py", "out/run.py",
+                 "cosim/__pycache__/x.py", "cosim/engine/loop.py", "tests/test_x.py", "setup.py"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("")
+    found = [p.relative_to(tmp_path).as_posix() for p in project_files("*.py", tmp_path)]
+    assert found == ["cosim/engine/loop.py", "setup.py", "tests/test_x.py"]
 
 
 def test_pytest_collects_every_test_folder():
