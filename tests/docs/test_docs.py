@@ -1,6 +1,6 @@
 """The READMEs document what the code has: every FMU's interface table lists exactly its
-variables, with their causality, type and unit; the README's result table the CSV columns
-in order."""
+variables, with their causality, type and unit; docs/results.md's result table the
+CSV columns in order."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def test_the_interface_check_sees_a_stale_row():
 
 
 def test_readme_result_table_lists_the_csv_columns_in_order(plant_fmu, controller_fmu):
-    text = (REPO / "README.md").read_text()
+    text = (REPO / "docs" / "results.md").read_text()
     start = text.index("The columns of a result, in this order:")
     table = text[start:text.index("\n\n", text.index("\n|", start))]
     documented = [name for line in table.splitlines() if line.startswith("| `")
