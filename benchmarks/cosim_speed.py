@@ -185,7 +185,8 @@ def main(argv=None):
     for _ in range(REPEAT):
         cosim = min(cosim, best_of(cosim_run, 1))
         plain = min(plain, best_of(lambda: run_plain(exp, params), 1))
-    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of {REPEAT}, Python {sys.version.split()[0]}")
+    print(f"simulated {T:g} s at h = 1 ms ({n} steps), best of {REPEAT}, "
+          f"Python {sys.version.split()[0]}")
     print(f"  co-simulation (2 FMUs):     {cosim / T * 1e3:6.1f} ms per simulated s "
           f"= {T / cosim:5.1f}x real time, {cosim / n * 1e6:5.1f} us/step  (target >= 25x)")
     print(f"  plain Python loop (no FMI): {plain / T * 1e3:6.1f} ms per simulated s "
@@ -207,7 +208,7 @@ def main(argv=None):
 
     def plant_core():
         car.reset()
-        for k in range(n):
+        for _ in range(n):
             car.force, car.force_rate = 100.0, 1000.0
             car.advance(1e-3)
             car.output_values()
@@ -282,7 +283,7 @@ def main(argv=None):
     print("  wall time against simulated time (co-simulation, one run each):")
     for seconds in ((10.0, 100.0) if args.long else (2.0, 10.0)):
         e = Experiment(road=road, stop_time=seconds)
-        w = best_of(lambda: run(plant_fmu, e, controller=controller, keep_in_memory=False,
+        w = best_of(lambda e=e: run(plant_fmu, e, controller=controller, keep_in_memory=False,
                                 controller_outputs=SCALAR_DIAGNOSTICS), repeat=1)
         print(f"    {seconds:6.1f} s simulated: {w:7.2f} s wall, {w / seconds * 1e3:6.1f} ms per s")
 

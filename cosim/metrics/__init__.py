@@ -2,8 +2,15 @@
 comfort measures, computed while the run streams (``accumulator``), with the ISO 2631-1
 W_k weighting filter (``iso2631``)."""
 
-from cosim.metrics.accumulator import (METRIC_NAMES, METRIC_UNITS, Z_MAX, MetricsAccumulator,
-                                       compute_metrics, metric_label, settling_time)
+from cosim.metrics.accumulator import (
+                                       METRIC_NAMES,
+                                       METRIC_UNITS,
+                                       Z_MAX,
+                                       MetricsAccumulator,
+                                       compute_metrics,
+                                       metric_label,
+                                       settling_time,
+)
 
 __all__ = ["METRIC_NAMES", "METRIC_UNITS", "MetricsAccumulator", "Z_MAX", "compute_metrics",
            "metric_label", "settling_time"]

@@ -11,7 +11,8 @@ name                               unit    meaning
 ``body_acceleration_rms``          m/s2    PR1: RMS of dx2/dt (unweighted)
 ``body_acceleration_peak``         m/s2    PR1: max |dx2/dt|
 ``body_acceleration_wk_rms``       m/s2    ISO 2631-1 frequency-weighted RMS a_w (W_k)
-``vdv``                            m/s1.75 ISO 2631-1 vibration dose value of the W_k-weighted acceleration
+``vdv``                            m/s^1.75 ISO 2631-1 vibration dose value of the W_k-weighted
+                                           acceleration
 ``tire_load_ratio_peak``           1       PR2 (5): max |F_t + F_b| / ((m_s + m_u) g)
 ``tire_load_ratio_time_over_1``    1       PR2: fraction of samples with ratio >= 1
 ``pr2_satisfied``                  bool    ratio < 1 throughout
@@ -36,20 +37,20 @@ Growth rate and stability
 -------------------------
 A run that does not diverge within its stop time can still be unstable: an oscillation
 that grows slowly (at τ = 52.5 ms the paper's controller oscillates with a growing
-amplitude through a whole 10 s run without tripping the 1 m guard). The growth rate is the least-squares slope of the log of
-the peak |x1 − x3| per 0.5 s window over the second half of the run, the stroke
-high-passed first (2nd-order Butterworth, 0.5 Hz; peaks below 1 nm count as 1 nm, so that
-a response decayed to round-off reads as flat). The high-pass takes out the slow
-following of the road's long waves, which is not instability -- without it a soft
-controller that lets the body ride the road's elevation reads as growing -- and it leaves
-the rate of a growing oscillation as it is (a linear filter scales e^{σt} sin ωt by a
-constant). Measured on the reproduction's road b over 10 s (the paper's controller at
+amplitude through a whole 10 s run without tripping the 1 m guard). The growth rate is the
+least-squares slope of the log of the peak |x1 − x3| per 0.5 s window over the second half
+of the run, the stroke high-passed first (2nd-order Butterworth, 0.5 Hz; peaks below 1 nm
+count as 1 nm, so that a response decayed to round-off reads as flat). The high-pass takes
+out the slow following of the road's long waves, which is not instability -- without it a
+soft controller that lets the body ride the road's elevation reads as growing -- and it
+leaves the rate of a growing oscillation as it is (a linear filter scales e^{σt} sin ωt by
+a constant). Measured on the reproduction's road b over 10 s (the paper's controller at
 τ = 0 ... 55 ms, without compensation at 0 ... 15 ms, the baselines at 0 ... 160 ms),
 stationary responses give rates from −0.25 to +0.05 1/s, the slowly growing 52.5 ms case
 of the paper's controller +0.25 1/s, the diverging runs +0.5 1/s and more: a run is
 called ``stable`` when it did not diverge and its rate is at most
-:data:`GROWTH_RATE_LIMIT` = 0.15 1/s, between the two. A run shorter than four windows in its second half (4 s) has no rate (null), and
-then only the divergence guard decides.
+:data:`GROWTH_RATE_LIMIT` = 0.15 1/s, between the two. A run shorter than four windows in
+its second half (4 s) has no rate (null), and then only the divergence guard decides.
 """
 
 from __future__ import annotations
@@ -92,7 +93,7 @@ METRIC_NAMES = (
 METRIC_UNITS = {
     "body_displacement_rms": "m", "body_displacement_peak": "m",
     "body_acceleration_rms": "m/s2", "body_acceleration_peak": "m/s2",
-    "body_acceleration_wk_rms": "m/s2", "vdv": "m/s1.75", "tire_load_ratio_peak": "1",
+    "body_acceleration_wk_rms": "m/s2", "vdv": "m/s^1.75", "tire_load_ratio_peak": "1",
     "tire_load_ratio_time_over_1": "1", "suspension_stroke_peak": "m",
     "suspension_stroke_limit": "m", "actuator_force_rms": "N", "actuator_force_peak": "N",
     "settling_time": "s", "suspension_stroke_growth_rate": "1/s", "diverged_time": "s",
@@ -101,7 +102,7 @@ METRIC_UNITS = {
 
 
 def metric_label(name: str) -> str:
-    """An axis label of metric ``name``: the name with its unit, ``"vdv [m/s1.75]"``
+    """An axis label of metric ``name``: the name with its unit, ``"vdv [m/s^1.75]"``
     (a name without a known unit stays as it is)."""
     unit = METRIC_UNITS.get(name)
     return f"{name} [{unit}]" if unit else name

@@ -195,7 +195,8 @@ def wk_frequency_response(f) -> np.ndarray:
 def _check_fs(fs) -> float:
     """Validate a sampling frequency and return it as float."""
     if not (isinstance(fs, (int, float, np.integer, np.floating)) and math.isfinite(fs) and fs > 0):
-        raise ValueError(f"The sampling frequency fs must be a positive finite number (Hz), but it is {fs!r}.")
+        raise ValueError("The sampling frequency fs must be a positive finite number (Hz), "
+                         f"but it is {fs!r}.")
     fs = float(fs)
     if fs <= 2.0 * F2:
         raise ValueError(
@@ -288,9 +289,10 @@ def wk_filter(a, fs: float) -> np.ndarray:
 
 def _discard(a_w: np.ndarray, fs: float, discard_time: float) -> np.ndarray:
     """Drop the first ``discard_time`` seconds of a weighted signal."""
-    if not (isinstance(discard_time, (int, float, np.integer, np.floating)) and math.isfinite(discard_time)
-            and discard_time >= 0):
-        raise ValueError(f"discard_time must be a non-negative finite number (s), but it is {discard_time!r}.")
+    if not (isinstance(discard_time, (int, float, np.integer, np.floating))
+            and math.isfinite(discard_time) and discard_time >= 0):
+        raise ValueError("discard_time must be a non-negative finite number (s), "
+                         f"but it is {discard_time!r}.")
     n_discard = int(round(discard_time * fs))
     if n_discard >= a_w.size:
         raise ValueError(

@@ -96,7 +96,8 @@ def test_vdv_of_sine(frequency):
 
 def test_filter_is_linear_and_keeps_length():
     a = _sine(4.0)
-    np.testing.assert_allclose(wk_filter(2.0 * a, FS), 2.0 * wk_filter(a, FS), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(wk_filter(2.0 * a, FS), 2.0 * wk_filter(a, FS), rtol=1e-12,
+                               atol=1e-15)
     assert wk_filter(a, FS).shape == a.shape
 
 

@@ -116,7 +116,7 @@ def write_csv(path: Path, columns: dict) -> None:
         writer = csv.writer(f, quoting=csv.QUOTE_NONE, lineterminator="\n")
         f.write(",".join(f'"{n}"' for n in names) + "\n")
         for i in rows:
-            writer.writerow(["%.16g" % columns[n][i] for n in names])
+            writer.writerow([f"{columns[n][i]:.16g}" for n in names])
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
