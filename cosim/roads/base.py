@@ -83,8 +83,12 @@ class Road:
         if past_end == "error" and stop_time > self.end_time + 1e-9:
             raise ConfigurationError(
                 f"The road {self.name} ends at t = {self.end_time:.6g} s, before the stop time "
-                f"{stop_time:.6g} s; shorten the run, lower the speed, or hold the last height "
-                f"(--road-past-end hold).")
+                f"{stop_time:.6g} s; {self.past_end_advice(stop_time)}.")
+
+    def past_end_advice(self, stop_time: float) -> str:
+        """What makes a run of ``stop_time`` fit the road (for the message above)."""
+        return (f"give a stop time of at most {self.end_time:.6g} s (--stop-time), or hold "
+                f"the last height (--road-past-end hold)")
 
 
 class FlatRoad(Road):
@@ -160,6 +164,18 @@ class SampledRoad(Road):
 
     def height(self, t):
         return np.interp(np.asarray(t, dtype=float), self._t, self._z)
+
+    def past_end_advice(self, stop_time: float) -> str:
+        """A profile in time lasts as long as it lasts whatever the speed; one in distance
+        lasts longer at a lower speed."""
+        if self.kind == "time":
+            return (f"the profile is given in time, so the speed does not change its length: "
+                    f"{super().past_end_advice(stop_time)}")
+        length = float(self._t[-1] * self.speed)
+        return (f"the profile is {length:.6g} m long: give a stop time of at most "
+                f"{self.end_time:.6g} s (--stop-time), lower the speed to at most "
+                f"{length / stop_time:.4g} m/s (--speed), or hold the last height "
+                f"(--road-past-end hold)")
 
 
 class SynthesisedRoad(Road):

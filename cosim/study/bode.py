@@ -11,19 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.study.figures import STYLE, _plt, _save
+from cosim.study.figures import _plt, _save
 from cosim.study.frequency_response import (OUTPUTS, UNITS, FrequencyResponse,
                                             passive_linear_response)
+from cosim.study.palette import line_style, look
 from fmu_plant.quarter_car import QuarterCarParameters
 
-#: Line styles of the baselines, next to those of the reproduction's controllers.
-BASELINE_STYLE = {
-    "skyhook": dict(color="tab:cyan", lw=1.2, label="skyhook"),
-    "groundhook": dict(color="tab:olive", lw=1.0, label="groundhook"),
-    "hybrid": dict(color="tab:brown", lw=1.0, label="hybrid"),
-    "lqr": dict(color="black", lw=1.3, label="LQR with predictor"),
-    "lqr-nopredict": dict(color="black", lw=1.0, ls=":", label="LQR without predictor"),
-}
 TITLES = {"body_displacement": "body displacement", "body_acceleration": "body acceleration",
           "suspension_stroke": "suspension stroke", "tire_force": "tire force"}
 
@@ -33,7 +26,6 @@ def bode(responses: dict[str, FrequencyResponse], path: str | Path,
     """Write the figure of ``responses`` (controller -> response) to ``path``."""
     plt = _plt()
     fig, axes = plt.subplots(len(OUTPUTS), 2, figsize=(11, 12), sharex=True)
-    styles = {**STYLE, **BASELINE_STYLE}
     linear = None
     if "passive" in responses:
         f = responses["passive"].frequency
@@ -42,8 +34,8 @@ def bode(responses: dict[str, FrequencyResponse], path: str | Path,
     for row, output in enumerate(OUTPUTS):
         gain_ax, phase_ax = axes[row]
         for name, response in responses.items():
-            style = dict(styles.get(name, dict(lw=1.0, label=name)))
-            style.setdefault("marker", ".")
+            style = {**line_style(name), "marker": look(name).marker if look(name) else ".",
+                     "ms": 3}
             gain_ax.loglog(response.frequency, response.gain[output], **style)
             phase_ax.semilogx(response.frequency, response.phase[output], **style)
         if linear is not None:

@@ -15,9 +15,11 @@ Per controller and condition (class, speed): the mean and the spread (standard d
 minimum, maximum) over the seeds of a_w (ISO 2631-1 W_k), VDV, x1 RMS, the stroke peak
 against z_max, the tire-load ratio peak and the share of samples at or over 1, the force
 RMS and peak. A diverged or failed run is counted and left out of the means. The verdicts
-are computed: for each controller, in how many conditions its a_w is below passive's by
-more than the spread over the seeds and 1 %, and what that costs (stroke, tire load,
-force).
+are computed: for each controller, in how many conditions its a_w is below passive's, and
+what that costs (stroke, tire load, force). "Below" is decided seed by seed, since each
+seed's road is the same for every controller: a one-sided paired t-test over the seeds
+with p < 0.05, and a mean lower by more than 1 % (:mod:`cosim.study.paired`); with one seed
+there is no spread and no verdict.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from cosim.defaults import DELAY, Z_MAX
 from cosim.engine.point import POINT_FMUS, RunPoint
 from cosim.engine.results import json_ready
 from cosim.study import figures
+from cosim.study.paired import ALPHA, PairedComparison, paired_comparison
 from cosim.study.report import REL_TOL, cell
 from cosim.study.runner import StudyRun, execute_all
 
@@ -112,7 +115,9 @@ class Cell:
     usable: int
     """Runs that neither diverged nor failed (the statistics are over these)."""
     stats: dict[str, dict[str, float]] = field(default_factory=dict)
-    """``{metric: {"mean", "std", "min", "max"}}``."""
+    """``{metric: {"mean", "std", "min", "max"}}`` (``std`` NaN with fewer than 2 runs)."""
+    seed_values: dict[str, dict[int, float]] = field(default_factory=dict)
+    """``{metric: {seed: value}}`` of the usable runs (for the paired comparison)."""
 
     def mean(self, metric: str) -> float:
         return self.stats[metric]["mean"]
@@ -121,9 +126,9 @@ class Cell:
 def _statistics(values: list[float]) -> dict[str, float]:
     x = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
     if x.size == 0:
-        return dict(mean=math.nan, std=math.nan, min=math.nan, max=math.nan)
-    return dict(mean=float(x.mean()), std=float(x.std(ddof=1)) if x.size > 1 else 0.0,
-                min=float(x.min()), max=float(x.max()))
+        return {"mean": math.nan, "std": math.nan, "min": math.nan, "max": math.nan}
+    return {"mean": float(x.mean()), "std": float(x.std(ddof=1)) if x.size > 1 else math.nan,
+            "min": float(x.min()), "max": float(x.max())}
 
 
 def summarise(outcomes: dict, settings: ComfortSettings) -> list[Cell]:
@@ -132,25 +137,54 @@ def summarise(outcomes: dict, settings: ComfortSettings) -> list[Cell]:
     for road_class in settings.classes:
         for speed in settings.speeds:
             for name in settings.controllers:
-                metrics = [outcomes[run_key(name, road_class, speed, s)].metrics
-                           for s in settings.seeds]
-                usable = [m for m in metrics if m["success"] and not m["diverged"]]
+                metrics = {s: outcomes[run_key(name, road_class, speed, s)].metrics
+                           for s in settings.seeds}
+                usable = {s: m for s, m in metrics.items() if m["success"] and not m["diverged"]}
                 cells.append(Cell(name, road_class, speed, len(metrics), len(usable),
-                                  {k: _statistics([m[k] for m in usable]) for k, _ in COLUMNS}))
+                                  {k: _statistics([m[k] for m in usable.values()])
+                                   for k, _ in COLUMNS},
+                                  {k: {s: m[k] for s, m in usable.items()} for k, _ in COLUMNS}))
     return cells
 
 
-def _beats(cell: Cell, passive: Cell, metric: str = "body_acceleration_wk_rms") -> bool:
-    """``cell`` is below passive by more than 1 % and more than the seeds' spread of both."""
-    if cell.usable < cell.runs or not math.isfinite(cell.mean(metric)):
-        return False
-    margin = max(REL_TOL * passive.mean(metric),
-                 cell.stats[metric]["std"] + passive.stats[metric]["std"])
-    return cell.mean(metric) < passive.mean(metric) - margin
+#: The comfort metric of the verdicts.
+COMFORT = "body_acceleration_wk_rms"
+
+
+def compare_with_passive(cell: Cell, passive: Cell, metric: str = COMFORT) -> PairedComparison:
+    """``cell`` against passive in the same condition, paired seed by seed
+    (:func:`cosim.study.paired.paired_comparison`)."""
+    return paired_comparison(cell.seed_values.get(metric, {}), passive.seed_values.get(metric, {}),
+                             failed=cell.runs - cell.usable, rel_tol=REL_TOL)
+
+
+#: How the verdicts decide "below passive" (the report and the command print it).
+RULE = (f"a_w below passive: a one-sided paired t-test over the seeds (each seed's road is "
+        f"the same for every controller) gives p < {ALPHA:g}, the mean is lower by more than "
+        f"{REL_TOL:.0%}, and no run of the controller diverged or failed; with fewer than two "
+        f"seeds there is no verdict")
+
+
+def _judgement(name: str, better: list[str], tests: dict[str, PairedComparison],
+               n_conditions: int) -> str:
+    """The first part of a controller's statement: where it beats passive, with p."""
+    judged = [k for k, t in tests.items() if t.judged]
+    if not judged:
+        reasons = sorted({t.reason for t in tests.values()})
+        return f"{name}: {'; '.join(reasons)}"
+    out = (f"{name}: a_w below passive (paired over the seeds, p < {ALPHA:g}, by more than "
+           f"{REL_TOL:.0%}) in {len(better)} of {n_conditions} conditions")
+    if better:
+        out += " (" + ", ".join(f"{k} p = {tests[k].p_value:.2g}" for k in better) + ")"
+    unjudged = [k for k in tests if k not in judged]
+    if unjudged:
+        out += f"; not judged in {', '.join(unjudged)} (fewer than two seeds ran)"
+    return out
 
 
 def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
-    """Per controller: the conditions where it beats passive on comfort, and the cost."""
+    """Per controller: the conditions where it beats passive on comfort (:data:`RULE`), with
+    the paired comparison of each condition, and the cost."""
     by = {(c.controller, c.road_class, c.speed): c for c in cells}
     conditions = [(k, v) for k in settings.classes for v in settings.speeds]
     passive_violations = [condition_key(k, v) for k, v in conditions if _violates(by[
@@ -159,40 +193,43 @@ def verdicts(cells: list[Cell], settings: ComfortSettings) -> list[dict]:
             "statement": f"passive (the reference): PR2 or PR3 violated in "
                          f"{', '.join(passive_violations) or 'no condition'}."}]
     for name in settings.controllers[1:]:
-        better, ratios = [], []
+        better, ratios, tests = [], [], {}
         costs = {"suspension_stroke_peak": [], "tire_load_ratio_peak": [],
                  "body_displacement_rms": []}
         diverged, violations = 0, []
         for road_class, speed in conditions:
+            key = condition_key(road_class, speed)
             cell, passive = by[(name, road_class, speed)], by[("passive", road_class, speed)]
             diverged += cell.runs - cell.usable
-            aw = cell.mean("body_acceleration_wk_rms")
-            ratios.append(aw / passive.mean("body_acceleration_wk_rms"))
-            for metric in costs:
-                costs[metric].append(cell.mean(metric) / passive.mean(metric))
-            if _beats(cell, passive):
-                better.append(condition_key(road_class, speed))
+            ratios.append(cell.mean(COMFORT) / passive.mean(COMFORT))
+            for metric, ratio in costs.items():
+                ratio.append(cell.mean(metric) / passive.mean(metric))
+            tests[key] = compare_with_passive(cell, passive)
+            if tests[key].better:
+                better.append(key)
             if _violates(cell):
-                violations.append(condition_key(road_class, speed))
+                violations.append(key)
         finite = [r for r in ratios if math.isfinite(r)]
+        mean_cost = {k: float(np.nanmean(v)) for k, v in costs.items()}
         out.append({
             "controller": name, "conditions": len(conditions), "beats_passive": better,
+            "paired": {k: {"seeds": t.seeds, "relative_difference": t.relative_difference,
+                           "p_value": t.p_value, "better": t.better, "reason": t.reason}
+                       for k, t in tests.items()},
             "a_w_ratio_min": min(finite, default=math.nan),
             "a_w_ratio_max": max(finite, default=math.nan),
-            "stroke_ratio_mean": float(np.nanmean(costs["suspension_stroke_peak"])),
-            "tire_load_ratio_mean": float(np.nanmean(costs["tire_load_ratio_peak"])),
-            "x1_rms_ratio_mean": float(np.nanmean(costs["body_displacement_rms"])),
+            "stroke_ratio_mean": mean_cost["suspension_stroke_peak"],
+            "tire_load_ratio_mean": mean_cost["tire_load_ratio_peak"],
+            "x1_rms_ratio_mean": mean_cost["body_displacement_rms"],
             "runs_diverged": diverged, "pr_violated_in": violations,
             "statement": (
-                f"{name}: a_w below passive (by more than the seeds' spread and "
-                f"{REL_TOL:.0%}) in {len(better)} of {len(conditions)} conditions"
-                f"{' (' + ', '.join(better) + ')' if better else ''}; a_w / passive from "
+                f"{_judgement(name, better, tests, len(conditions))}; a_w / passive from "
                 f"{cell_ratio(min(finite, default=math.nan))} to "
                 f"{cell_ratio(max(finite, default=math.nan))}; stroke peak "
-                f"{cell_ratio(float(np.nanmean(costs['suspension_stroke_peak'])))} and "
-                f"tire-load peak {cell_ratio(float(np.nanmean(costs['tire_load_ratio_peak'])))}"
+                f"{cell_ratio(mean_cost['suspension_stroke_peak'])} and "
+                f"tire-load peak {cell_ratio(mean_cost['tire_load_ratio_peak'])}"
                 f" x passive on average (x1 RMS "
-                f"{cell_ratio(float(np.nanmean(costs['body_displacement_rms'])))} x); PR2 or "
+                f"{cell_ratio(mean_cost['body_displacement_rms'])} x); PR2 or "
                 f"PR3 violated in "
                 f"{', '.join(violations) if violations else 'no condition'}; "
                 f"{diverged} run(s) diverged or failed.")})
@@ -214,24 +251,36 @@ def markdown(cells: list[Cell], found: list[dict], settings: ComfortSettings,
     """The section of the report: set-up, verdicts, the table."""
     seeds = ", ".join(str(s) for s in settings.seeds)
     lines = ["# Comfort and road holding from rest", "",
-             f"ISO 8608 classes {', '.join(settings.classes)} at "
+             (f"ISO 8608 classes {', '.join(settings.classes)} at "
              f"{', '.join(f'{v:g}' for v in settings.speeds)} m/s, {settings.stop_time:g} s "
              f"from rest (x1(0) = 0), τ = {settings.delay * 1e3:g} ms, seeds {seeds}; "
              f"{runs} runs in {elapsed:.0f} s (`cosim comfort`). Means over the seeds ± "
-             "standard deviation; a run that diverged is left out and counted.", "",
-             "## Verdicts", ""]
+             "standard deviation (n/a with one seed); a run that diverged is left out and "
+             "counted."), "",
+             "## Verdicts", "",
+             (f"The rule: {RULE}. The last column of the table gives, per condition, the mean "
+             "a_w against passive's and the one-sided p-value of the paired differences "
+             "(`cosim/study/paired.py`)."), ""]
     lines += [f"- {v['statement']}" for v in found]
     lines += ["", f"![a_w against tire load and stroke]({figure})", "",
               "## Table", "",
               "| class | speed (m/s) | controller | " +
-              " | ".join(h for _, h in COLUMNS) + " | runs used |",
-              "|" + "---|" * (len(COLUMNS) + 4)]
+              " | ".join(h for _, h in COLUMNS) + " | runs used | a_w vs passive, paired |",
+              "|" + "---|" * (len(COLUMNS) + 5)]
+    by = {(c.controller, c.road_class, c.speed): c for c in cells}
     for c in cells:
-        values = " | ".join(
-            f"{cell(c.stats[k]['mean'])} ± {cell(c.stats[k]['std'])}" for k, _ in COLUMNS)
+        values = " | ".join(f"{cell(c.stats[k]['mean'])} ± {_spread(c.stats[k]['std'])}"
+                            for k, _ in COLUMNS)
+        paired = ("–" if c.controller == "passive" else
+                  compare_with_passive(c, by[("passive", c.road_class, c.speed)]).text())
         lines.append(f"| {c.road_class} | {c.speed:g} | {c.controller} | {values} | "
-                     f"{c.usable}/{c.runs} |")
+                     f"{c.usable}/{c.runs} | {paired} |")
     return lines + [""]
+
+
+def _spread(std: float) -> str:
+    """The standard deviation over the seeds; "n/a" where fewer than two runs give one."""
+    return "n/a" if not math.isfinite(std) else cell(std)
 
 
 def run_comfort(out: str | Path = "comfort", settings: ComfortSettings | None = None,

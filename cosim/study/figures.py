@@ -11,24 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from cosim.study.keys import run_key
+from cosim.study.palette import LOOKS, line_style, marker_style
 
-#: Line style per controller, the same in every figure.
-STYLE = {
-    "passive": dict(color="0.55", lw=1.2, label="passive"),
-    "emod": dict(color="tab:orange", lw=1.2, ls="--", label="e-modification"),
-    "ft": dict(color="tab:blue", lw=1.2, label="finite-time (proposed)"),
-    "sigma": dict(color="tab:green", lw=1.0, label="sigma-modification"),
-    "gradient": dict(color="tab:purple", lw=1.0, label="gradient"),
-    "nocomp": dict(color="tab:red", lw=1.2, label="finite-time, no compensation"),
-    "skyhook": dict(color="tab:brown", lw=1.0, ls="-.", label="skyhook"),
-    "groundhook": dict(color="tab:olive", lw=1.0, ls="-.", label="groundhook"),
-    "hybrid": dict(color="tab:pink", lw=1.0, ls="-.", label="hybrid"),
-    "lqr": dict(color="tab:cyan", lw=1.2, ls="-.", label="LQR with predictor"),
-    "lqr-nopredict": dict(color="tab:gray", lw=1.0, ls=":", label="LQR without predictor"),
-    "ft-tuned": dict(color="navy", lw=1.2, ls="--", label="finite-time, tuned gains"),
-}
-#: Markers of the ISO 8608 road classes in the comfort figure.
-CLASS_MARKERS = {"A": "v", "B": "o", "C": "s", "D": "^", "E": "D", "F": "P", "G": "X", "H": "*"}
+#: Line style per controller, the same in every figure (:mod:`cosim.study.palette`).
+STYLE = {name: line_style(name) for name in LOOKS}
 
 
 def _plt():
@@ -222,33 +208,64 @@ def excitation(outcomes: dict, keys: list[tuple[str, str]], path: Path) -> Path:
 def comfort_pareto(cells, z_max: float, path: Path) -> Path:
     """Comfort against road holding and stroke: the mean a_w of every controller in every
     condition of the comfort study (:mod:`cosim.study.comfort`) against its mean tire-load
-    ratio peak and stroke peak; colour the controller, marker the road class, size the
-    speed; the limits 1 and z_max dashed."""
+    ratio peak and stroke peak, one row per road class; colour and marker the controller
+    (:mod:`cosim.study.palette`), size the speed; the limits PR2 (ratio = 1) and PR3
+    (stroke = z_max) dashed and labelled."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), sharey=True)
+    classes = list(dict.fromkeys(c.road_class for c in cells))
+    fig, axes = plt.subplots(len(classes), 2, figsize=(11, 0.6 + 3.2 * len(classes)),
+                             squeeze=False, sharex="col")
     speeds = sorted({c.speed for c in cells})
-    sizes = {v: 20 + 40 * i for i, v in enumerate(speeds)}
-    for ax, metric, limit, label in (
-            (axes[0], "tire_load_ratio_peak", 1.0, "tire-load ratio peak, eq. (5)"),
-            (axes[1], "suspension_stroke_peak", z_max, "suspension stroke peak (m)")):
-        for c in cells:
-            style = STYLE[c.controller]
-            ax.scatter(c.mean(metric), c.mean("body_acceleration_wk_rms"), s=sizes[c.speed],
-                       marker=CLASS_MARKERS.get(c.road_class, "o"), color=style["color"],
-                       alpha=0.8, edgecolors="none")
-        ax.axvline(limit, color="k", ls="--", lw=0.8)
+    sizes = {v: 25 + 45 * i for i, v in enumerate(speeds)}
+    panels = (("tire_load_ratio_peak", 1.0, "tire-load ratio peak, eq. (5) (–)",
+               "PR2: tire-load ratio = 1"),
+              ("suspension_stroke_peak", z_max, "suspension stroke peak (m)",
+               f"PR3: z_max = {z_max:g} m"))
+    for row, road_class in zip(axes, classes):
+        for ax, (metric, limit, label, limit_label) in zip(row, panels):
+            for c in (c for c in cells if c.road_class == road_class):
+                style = marker_style(c.controller)
+                style.pop("label")
+                ax.scatter(c.mean(metric), c.mean("body_acceleration_wk_rms"),
+                           s=sizes[c.speed], alpha=0.85, edgecolors="k", linewidths=0.3,
+                           **style)
+            ax.axvline(limit, color="k", ls="--", lw=0.9)
+            ax.annotate(limit_label, (limit, 1.0), xycoords=("data", "axes fraction"),
+                        xytext=(-3, -3), textcoords="offset points", rotation=90,
+                        ha="right", va="top", fontsize=7)
+            ax.set_xlim(0.0, max(limit, _finite_max(cells, metric)) * 1.12)
+            ax.set_yscale("log")
+            _plain_ticks(ax.yaxis)
+            ax.grid(alpha=0.3, which="both")
+            ax.set_title(f"ISO 8608 class {road_class}", fontsize=9)
+        row[0].set_ylabel("ISO 2631 a_w (m/s²)")
+    for ax, (_, _, label, _) in zip(axes[-1], panels):
         ax.set_xlabel(label)
-        ax.set_xscale("log")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel("ISO 2631 a_w (m/s²)")
-    axes[0].set_yscale("log")
-    handles = [plt.Line2D([], [], color=STYLE[n]["color"], marker="o", ls="",
-                          label=STYLE[n]["label"])
-               for n in dict.fromkeys(c.controller for c in cells)]
-    handles += [plt.Line2D([], [], color="k", marker=CLASS_MARKERS.get(k, "o"), ls="",
-                           label=f"class {k}") for k in dict.fromkeys(c.road_class for c in cells)]
-    handles += [plt.Line2D([], [], color="k", marker="o", ls="", ms=(sizes[v] ** 0.5),
+    names = list(dict.fromkeys(c.controller for c in cells))
+    handles = [plt.Line2D([], [], ls="", markeredgecolor="k", markeredgewidth=0.3,
+                          **_legend_marker(n)) for n in names]
+    handles += [plt.Line2D([], [], color="0.5", marker="o", ls="", ms=(sizes[v] ** 0.5),
                            label=f"{v:g} m/s") for v in speeds]
-    axes[1].legend(handles=handles, fontsize=7, loc="center left", bbox_to_anchor=(1.02, 0.5))
-    fig.suptitle("Comfort against road holding and stroke, from rest (means over seeds)")
+    axes[0][1].legend(handles=handles, fontsize=7, loc="upper left",
+                      bbox_to_anchor=(1.02, 1.0))
+    fig.suptitle("Comfort against road holding and stroke, from rest (means over the seeds)")
     return _save(fig, path)
+
+
+def _plain_ticks(axis) -> None:
+    """Tick labels of a log axis as plain numbers ("0.6", not "6 x 10^-1")."""
+    from matplotlib.ticker import FuncFormatter
+
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    axis.set_major_formatter(plain)
+    axis.set_minor_formatter(plain)
+
+
+def _legend_marker(name: str) -> dict:
+    style = marker_style(name)
+    return {"marker": style["marker"], "color": style.get("color"), "label": style["label"]}
+
+
+def _finite_max(cells, metric: str) -> float:
+    finite = [c.mean(metric) for c in cells if np.isfinite(c.mean(metric))]
+    return max(finite, default=0.0)

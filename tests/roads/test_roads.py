@@ -65,6 +65,33 @@ def test_profile_shorter_than_the_run_is_an_error_unless_held():
     np.testing.assert_allclose(road.height(np.array([1.5, 3.0])), [0.1, 0.1])
 
 
+def test_a_too_short_time_profile_is_not_told_to_lower_the_speed(tmp_path):
+    """The speed does not stretch a profile given in time: the advice is what helps."""
+    path = tmp_path / "short.csv"
+    path.write_text("time [s],height [m]\n0,0\n2.5,0.01\n")
+    road = make_road(str(path), speed=20.0)
+    with pytest.raises(ConfigurationError) as info:
+        road.check_covers(0.0, 10.0)
+    message = str(info.value)
+    assert "speed" not in message.replace("the speed does not change", "")
+    assert "--speed" not in message
+    assert "at most 2.5 s (--stop-time)" in message and "--road-past-end hold" in message
+    road.check_covers(0.0, 2.5)  # what the message advises is enough
+    road.check_covers(0.0, 10.0, past_end="hold")
+
+
+def test_a_too_short_distance_profile_is_told_the_speed_that_fits(tmp_path):
+    path = tmp_path / "short.csv"
+    path.write_text("distance [m],height [m]\n0,0\n50,0.01\n")
+    with pytest.raises(ConfigurationError) as info:
+        make_road(str(path), speed=20.0).check_covers(0.0, 10.0)
+    message = str(info.value)
+    # 50 m at 20 m/s last 2.5 s; driven for 10 s the speed must be at most 5 m/s.
+    assert "50 m long" in message and "at most 2.5 s (--stop-time)" in message
+    assert "lower the speed to at most 5 m/s (--speed)" in message
+    make_road(str(path), speed=5.0).check_covers(0.0, 10.0)  # the advised speed fits
+
+
 def test_profile_must_start_at_or_before_the_run():
     road = SampledRoad([0.5, 1.0], [0.0, 0.1], kind="time")
     with pytest.raises(ConfigurationError, match="starts at t = 0.5 s"):

@@ -32,20 +32,23 @@ def test_runs_start_at_rest_on_every_class_speed_seed_and_controller():
     assert "groundhook" not in {r.point.controller for r in runs}
 
 
-def _cell(name, aw, std=0.0, usable=3, stroke=0.05, tire=0.5):
+def _cell(name, aw, usable=3, stroke=0.05, tire=0.5):
+    """A cell of three seeds, a_w ``aw`` times (0.9, 1, 1.1) (the same roads for all)."""
+    values = {s: aw * f for s, f in zip(range(usable), (0.9, 1.0, 1.1))}
     stats = {k: dict(mean=1.0, std=0.0, min=1.0, max=1.0) for k, _ in COLUMNS}
-    stats["body_acceleration_wk_rms"] = dict(mean=aw, std=std, min=aw - std, max=aw + std)
+    stats["body_acceleration_wk_rms"] = dict(mean=aw, std=0.1 * aw, min=0.9 * aw, max=1.1 * aw)
     stats["suspension_stroke_peak"] = dict(mean=stroke, std=0.0, min=stroke, max=stroke)
     stats["tire_load_ratio_peak"] = dict(mean=tire, std=0.0, min=tire, max=tire)
-    return Cell(name, "C", 20.0, 3, usable, stats)
+    return Cell(name, "C", 20.0, 3, usable, stats, {"body_acceleration_wk_rms": values})
 
 
-def test_a_controller_beats_passive_only_beyond_the_spread_of_the_seeds():
+def test_verdicts_count_the_conditions_and_the_violations_of_pr2_and_pr3():
+    """Which runs beat passive is tested in test_comfort_verdict.py (the paired rule)."""
     settings = ComfortSettings(classes=("C",), speeds=(20.0,))
-    cells = [_cell("passive", 1.0, std=0.05), _cell("skyhook", 0.8, std=0.05),
-             _cell("hybrid", 0.93, std=0.05),  # below passive, within the seeds' spread
+    cells = [_cell("passive", 1.0), _cell("skyhook", 0.8),
+             _cell("hybrid", 1.0),  # the same as passive on every seed
              _cell("lqr", 0.5, usable=2),  # a run diverged: no verdict of better
-             _cell("lqr-nopredict", 0.9, std=0.01, stroke=0.2),  # better, but PR3 violated
+             _cell("lqr-nopredict", 0.9, stroke=0.2),  # better, but PR3 violated
              _cell("ft", 2.0, tire=1.2)]
     found = {v["controller"]: v for v in verdicts(cells, settings)}
     assert found["passive"]["pr_violated_in"] == []
@@ -56,7 +59,7 @@ def test_a_controller_beats_passive_only_beyond_the_spread_of_the_seeds():
     assert found["lqr-nopredict"]["pr_violated_in"] == ["C@20"]
     assert found["ft"]["a_w_ratio_max"] == pytest.approx(2.0)
     assert found["ft"]["pr_violated_in"] == ["C@20"]
-    assert "in 1 of 1 conditions (C@20)" in found["skyhook"]["statement"]
+    assert "in 1 of 1 conditions (C@20 p = " in found["skyhook"]["statement"]
 
 
 @pytest.mark.integration
