@@ -9,7 +9,7 @@ from pathlib import Path
 from cosim.cli.common import EXIT_OK, subcommand_parser
 from cosim.engine.outputs import FILE_NAMES, units_sidecar
 from cosim.errors import ConfigurationError
-from cosim.study.run_figure import plot_runs, view_of_file
+from cosim.study.run_figure import describe_run, plot_runs, view_of_file
 
 HELP = "overlay the runs of several cosim run folders in one figure"
 DESCRIPTION = """\
@@ -47,7 +47,7 @@ def cmd_plot(args) -> int:
     if args.label and len(args.label) != len(args.runs):
         raise ConfigurationError(f"--label given {len(args.label)} times for {len(args.runs)} "
                                  f"folders; give one per folder or none.")
-    views = []
+    views, titles = [], []
     for i, folder in enumerate(map(Path, args.runs)):
         path = _result_file(folder)
         metrics_path = folder / "metrics.json"
@@ -59,6 +59,8 @@ def cmd_plot(args) -> int:
         units = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
         label = args.label[i] if args.label else f"{settings.get('controller', '?')} " \
                                                  f"({folder.name})"
-        views.append(view_of_file(label, path, units, rows, step))
-    print(f"wrote {plot_runs(views, args.out)}")
+        views.append(view_of_file(label, path, units, rows, step, settings.get("controller")))
+        titles.append(f"{folder.name}: {describe_run(metrics)}")
+    title = "\n".join(titles)
+    print(f"wrote {plot_runs(views, args.out, title=title)}")
     return EXIT_OK

@@ -161,7 +161,8 @@ def _point(args, values: dict) -> tuple[RunPoint, dict, list[str]]:
 
 
 def _road_record(point: RunPoint, road) -> dict:
-    record = {"spec": point.road, "name": road.name, "seed": point.seed, "speed": point.speed,
+    record = {"spec": point.road, "name": road.name, "label": road.label, "seed": point.seed,
+              "speed": point.speed,
               "lateral_offset": point.lateral_offset}
     path = shipped_road_file("belgian_block.crg") if point.road == "belgian-block" else \
         Path(point.road)
@@ -229,7 +230,7 @@ def cmd_run(args) -> int:
     if values["plot"] and envelope is not None:
         units = {**result.units, "time": "s"}
         written.append(plot_runs([view(point.controller, envelope, units)], out / "run.png",
-                                 title=f"{point.controller} on {experiment.road.name}, tau = "
+                                 title=f"{point.controller} on {experiment.road.label}, tau = "
                                        f"{point.delay * 1e3:g} ms, h = {point.step:g} s"))
     if not args.quiet:
         _summary(point, experiment, metrics, sources, result, written)
@@ -253,7 +254,7 @@ def _output_problems(formats) -> list[str]:
 
 def _summary(point, experiment, metrics, sources, result, written) -> None:
     follows = " (the road's duration)" if sources["stop_time"].endswith("duration") else ""
-    print(f"{point.controller} on {experiment.road.name}, tau = {point.delay * 1e3:g} ms, "
+    print(f"{point.controller} on {experiment.road.label}, tau = {point.delay * 1e3:g} ms, "
           f"h = {point.step:g} s, {point.stop_time:g} s{follows}: {result.message}")
     m = metrics
     print(f"  body displacement  rms {m['body_displacement_rms']:.4g} m, "

@@ -71,6 +71,16 @@ class Road:
         """Road height [m] at the times ``t`` [s] (vectorised)."""
         raise NotImplementedError
 
+    @property
+    def label(self) -> str:
+        """The name with the speed when the road is a distance profile driven at a speed
+        (``"ISO 8608 class C (seed 0) at 20 m/s"``), for titles and summaries."""
+        speed = getattr(self, "speed", None)
+        if speed is None or getattr(self, "kind", "distance") != "distance" or \
+                "m/s" in self.name:
+            return self.name
+        return f"{self.name} at {speed:g} m/s"
+
     def check_covers(self, start_time: float, stop_time: float, past_end: str = "error") -> None:
         """Raise :class:`ConfigurationError` if the run leaves the profile."""
         if past_end not in ("error", "hold"):

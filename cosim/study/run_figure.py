@@ -17,6 +17,7 @@ import numpy as np
 from cosim.defaults import Z_MAX
 from cosim.engine.envelope import WEIGHTED, Envelope, stride_for
 from cosim.engine.results import result_blocks
+from cosim.study.palette import look
 
 #: The panels: (title, [(signal, label)], limits drawn as dashed lines).
 PANELS = (
@@ -42,22 +43,50 @@ class RunView:
     bands: dict[str, tuple[np.ndarray, np.ndarray]]
     units: dict[str, str]
     stride: int = 1
+    controller: str | None = None
+    """The run's controller (its colour in the project's palette when runs are overlaid)."""
 
 
-def view(label: str, envelope: Envelope, units: dict[str, str]) -> RunView:
+def view(label: str, envelope: Envelope, units: dict[str, str],
+         controller: str | None = None) -> RunView:
     time, bands = envelope.arrays()
-    return RunView(label, time, bands, {**EXTRA_UNITS, **units}, envelope.stride)
+    return RunView(label, time, bands, {**EXTRA_UNITS, **units}, envelope.stride, controller)
 
 
 def view_of_file(label: str, path: str | Path, units: dict[str, str], rows: int,
-                 step: float) -> RunView:
+                 step: float, controller: str | None = None) -> RunView:
     """The view of a result file (read in blocks, bounded memory); ``rows`` is about how
     many rows it holds (for the bucket size)."""
     columns, blocks = result_blocks(path)
     envelope = Envelope(columns, stride_for(rows), step)
     for block in blocks:
         envelope.update(block[:, 0], block[:, 1:])
-    return view(label, envelope, units)
+    return view(label, envelope, units, controller)
+
+
+#: Named roads driven at a speed (their folders' metrics.json may predate the road's label).
+_DRIVEN_ROADS = ("iso8608-", "bumpy-random", "rough-lane", "belgian-block")
+
+
+def describe_run(metrics: dict) -> str:
+    """What ran, from a ``cosim run`` folder's ``metrics.json`` (its settings and its road's
+    provenance): ``"ft on ISO 8608 class C (seed 3) at 20 m/s, tau = 40 ms, h = 0.001 s"``."""
+    settings = {k: v.get("value") for k, v in metrics.get("settings", {}).items()
+                if isinstance(v, dict)}
+    road = metrics.get("provenance", {}).get("road", {})
+    label = road.get("label")
+    if label is None:  # written before the label was recorded
+        spec = str(road.get("spec", settings.get("road", "?")))
+        label = road.get("name", spec)
+        speed = road.get("speed", settings.get("speed"))
+        if speed is not None and (spec.startswith(_DRIVEN_ROADS) or spec.endswith(".crg")):
+            label = f"{label} at {speed:g} m/s"
+    parts = [f"{settings.get('controller', '?')} on {label}"]
+    if settings.get("delay") is not None:
+        parts.append(f"tau = {settings['delay'] * 1e3:g} ms")
+    if settings.get("step") is not None:
+        parts.append(f"h = {settings['step']:g} s")
+    return ", ".join(parts)
 
 
 def _plt():
@@ -69,12 +98,23 @@ def _plt():
     return plt
 
 
+def run_colours(views: list[RunView], cycle: list[str]) -> list[str]:
+    """A colour per overlaid run: its controller's in the project's palette when every run
+    has a different controller the palette knows, else the colour cycle's."""
+    controllers = [v.controller for v in views]
+    if len(set(controllers)) == len(views) and all(look(c) for c in controllers):
+        return [look(c).colour for c in controllers]
+    return list(cycle)
+
+
 def plot_runs(views: list[RunView], path: str | Path, title: str = "") -> Path:
     """Write the figure of the runs ``views`` to ``path``: for one run a colour per signal,
     for several a colour per run (the second signal of a panel dashed)."""
     plt = _plt()
     fig, axes = plt.subplots(len(PANELS), 1, figsize=(9, 2.0 * len(PANELS)), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    if len(views) > 1:
+        colours = run_colours(views, colours)
     for ax, (panel, signals, limits) in zip(axes, PANELS):
         unit = ""
         for r, run in enumerate(views):

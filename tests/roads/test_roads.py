@@ -92,6 +92,17 @@ def test_a_too_short_distance_profile_is_told_the_speed_that_fits(tmp_path):
     make_road(str(path), speed=5.0).check_covers(0.0, 10.0)  # the advised speed fits
 
 
+def test_the_label_of_a_road_driven_at_a_speed_says_the_speed(tmp_path):
+    time_profile = tmp_path / "t.csv"
+    time_profile.write_text("time [s],height [m]\n0,0\n2.5,0.01\n")
+    assert make_road("iso8608-C", 20.0, seed=1).label == "ISO 8608 class C (seed 1) at 20 m/s"
+    assert make_road("rough-lane", 12.5, duration=1.0).label == "rough-lane at 12.5 m/s"
+    assert make_road("belgian-block", 8.0).label.endswith("(v = 0 m) at 8 m/s")
+    assert make_road("bump", 5.0).label.count("5 m/s") == 1  # the bump's name has V
+    assert make_road("flat", 20.0).label == "flat"
+    assert make_road(str(time_profile), 20.0).label == "t.csv"  # the speed does nothing
+
+
 def test_profile_must_start_at_or_before_the_run():
     road = SampledRoad([0.5, 1.0], [0.0, 0.1], kind="time")
     with pytest.raises(ConfigurationError, match="starts at t = 0.5 s"):
