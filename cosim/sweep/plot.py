@@ -12,8 +12,10 @@ are averaged (mean over the runs that neither failed nor diverged).
   failed ``!``; neither has a colour.
 * One dimension (or ``plot.x`` alone): the metric over x, one line per
   combination of the other dimensions (with ±1 standard deviation over the
-  replicates as a band); a categorical x gives bars, or box plots over the
-  replicates.
+  replicates as a band). A categorical x (text such as ``controller``, or a
+  number that names rather than measures, :data:`CATEGORICAL_KEYS`: a seed)
+  gives points on a categorical axis, one series per combination of the other
+  dimensions, never joined, or box plots over the replicates.
 * No dimension, only replicates: a histogram with the mean and ±1 standard
   deviation.
 """
@@ -28,12 +30,20 @@ from pathlib import Path
 import numpy as np
 
 from cosim.metrics import metric_label
+from cosim.study.palette import look
 from cosim.sweep.execute import SweepResult
 from cosim.sweep.spec import is_number
 from cosim.sweep.table import usable
 
+#: Keys whose values are numbers that name a case rather than measure a quantity: they are
+#: categories on an axis (a seed 3 is not "between" seeds 2 and 4).
+CATEGORICAL_KEYS = ("seed",)
 #: Heat maps with at most this many cells get their values written in.
 ANNOTATE_MAX_CELLS = 80
+#: Width of a category on a categorical axis that the side-by-side series share.
+CATEGORY_WIDTH = 0.6
+#: Height (axes fraction) of the cross of a category whose runs all diverged.
+DIVERGED_MARK_HEIGHT = 0.04
 #: Size of one heat-map panel [inch].
 PANEL_SIZE = (5.0, 4.0)
 
@@ -49,6 +59,15 @@ def _unique(values) -> list:
         if v not in out:
             out.append(v)
     return sorted(out) if all(is_number(v) for v in out) else out
+
+
+def is_quantity(key: str, values) -> bool:
+    """The values of ``key`` are numbers on a continuous axis (not categories)."""
+    return key not in CATEGORICAL_KEYS and all(is_number(v) for v in values)
+
+
+def _tick(value) -> str:
+    return f"{value:g}" if is_number(value) else str(value)
 
 
 def _label(key: str) -> str:
@@ -86,7 +105,7 @@ def choose_axes(result: SweepResult) -> tuple[str | None, str | None, list[str]]
     """``(x, y, facets)`` of the plot (see the module docstring)."""
     spec = result.spec
     dims = [k for k in spec.swept if k not in spec.summary.over]
-    numeric = [k for k in dims if all(is_number(v) for v in _column(result, k))]
+    numeric = [k for k in dims if is_quantity(k, _column(result, k))]
     x, y = spec.plot.x, spec.plot.y
     if x is None:
         if len(numeric) >= 2:
@@ -131,12 +150,15 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
         fig, ax = plt.subplots(figsize=(7.0, 4.5), layout="constrained")
         if x is None:
             _histogram(ax, values, metric)
-        elif all(is_number(v) for v in columns[x]):
-            _lines(ax, values, diverged, columns[x], combos, members, combo_label)
+        elif is_quantity(x, columns[x]):
+            _lines(ax, values, diverged, columns[x], combos, members, combo_label, facets)
+            ax.set_xlabel(_label(x))
+        elif spec.summary.over:
+            _boxes(ax, values, columns[x], combos, members, combo_label)
             ax.set_xlabel(_label(x))
         else:
-            _categories(ax, values, columns[x], combos, members, combo_label,
-                        bool(spec.summary.over))
+            _points(ax, values, diverged, columns[x], combos, members, combo_label,
+                    controllers=x == "controller")
             ax.set_xlabel(_label(x))
         if x is not None:
             ax.set_ylabel(metric_label(metric))
@@ -210,7 +232,9 @@ def _heat_maps(plt, result, values, diverged, failed, x, y, combos, members, com
     return fig
 
 
-def _lines(ax, values, diverged, xcol, combos, members, combo_label):
+def _lines(ax, values, diverged, xcol, combos, members, combo_label, facets=()):
+    """A line per combination over a quantity; the controller's colour and marker when the
+    combinations are the controllers."""
     xs = _unique(xcol)
     for combo in combos:
         mask = members(combo)
@@ -225,28 +249,74 @@ def _lines(ax, values, diverged, xcol, combos, members, combo_label):
         label = combo_label(combo) or None
         if n_div:
             label = f"{label or 'runs'} ({n_div} diverged)"
-        (line,) = ax.plot(xs, mean, "o-", label=label)
+        style = _controller_marker(combo[0]) if list(facets) == ["controller"] else {}
+        (line,) = ax.plot(xs, mean, **{"marker": "o", "ls": "-", **style}, label=label)
         if np.any(std > 0):
             ax.fill_between(xs, mean - std, mean + std, color=line.get_color(), alpha=0.2)
     if any(combo_label(c) for c in combos) or diverged.any():
         ax.legend()
 
 
-def _categories(ax, values, xcol, combos, members, combo_label, replicates):
+def _cells(values, xcol, mask, categories) -> list[np.ndarray]:
+    """The finite values of each category among the runs of ``mask``."""
+    out = []
+    for xv in categories:
+        cell = mask & np.array([v == xv for v in xcol])
+        out.append(values[cell][np.isfinite(values[cell])])
+    return out
+
+
+def _boxes(ax, values, xcol, combos, members, combo_label):
+    """Box plots over the replicates, one per category and combination."""
     labels, data = [], []
     for combo in combos:
-        mask = members(combo)
-        for xv in _unique(xcol):
-            cell = mask & np.array([v == xv for v in xcol])
-            data.append(values[cell][np.isfinite(values[cell])])
-            labels.append(" / ".join(str(p) for p in (xv, combo_label(combo)) if p != ""))
+        data += _cells(values, xcol, members(combo), _unique(xcol))
+        labels += [" / ".join(p for p in (_tick(xv), combo_label(combo)) if p != "")
+                   for xv in _unique(xcol)]
     positions = np.arange(len(data))
-    if replicates:
-        ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions,
-                   showmeans=True)
-    else:
-        ax.bar(positions, [d.mean() if d.size else np.nan for d in data])
+    ax.boxplot([d if d.size else [np.nan] for d in data], positions=positions, showmeans=True)
     ax.set_xticks(positions, labels, rotation=20 if len(labels) > 4 else 0)
+
+
+def _points(ax, values, diverged, xcol, combos, members, combo_label, controllers=False):
+    """The mean of each category as a point (never joined: the axis has no order), one
+    series per combination, side by side; the controllers' colours when x is the
+    controller; a category where a run diverged ringed in red."""
+    categories = _unique(xcol)
+    positions = np.arange(len(categories), dtype=float)
+    spread = CATEGORY_WIDTH / len(combos)
+    for i, combo in enumerate(combos):
+        mask = members(combo)
+        means = np.array([d.mean() if d.size else np.nan
+                          for d in _cells(values, xcol, mask, categories)])
+        x = positions + (i - (len(combos) - 1) / 2) * spread
+        style = {"marker": "o", "ls": "", "label": combo_label(combo) or None}
+        if controllers and len(combos) == 1:
+            for xi, mean, name in zip(x, means, categories):
+                ax.plot([xi], [mean], **{**style, **_controller_marker(name), "label": None})
+        else:
+            ax.plot(x, means, **style)
+        bad = [mask & np.array([v == xv for v in xcol]) & diverged for xv in categories]
+        ringed = [j for j, b in enumerate(bad) if b.any() and np.isfinite(means[j])]
+        if ringed:
+            ax.plot(x[ringed], means[ringed], ls="", marker="o", ms=12,
+                    markerfacecolor="none", markeredgecolor="red",
+                    label="a run diverged" if i == 0 else None)
+        lost = [j for j, b in enumerate(bad) if b.any() and not np.isfinite(means[j])]
+        if lost:  # no value to draw: a cross at the bottom of the axes
+            ax.plot(x[lost], [DIVERGED_MARK_HEIGHT] * len(lost), ls="", marker="x", ms=9,
+                    color="red", transform=ax.get_xaxis_transform(),
+                    label="diverged, no value" if i == 0 else None)
+    ax.set_xticks(positions, [_tick(v) for v in categories],
+                  rotation=20 if len(categories) > 12 else 0)
+    ax.set_xlim(-0.5, len(categories) - 0.5)
+    if any(combo_label(c) for c in combos) or diverged.any():
+        ax.legend()
+
+
+def _controller_marker(name) -> dict:
+    known = look(str(name))
+    return {"color": known.colour, "marker": known.marker} if known else {}
 
 
 def _histogram(ax, values, metric):
