@@ -140,15 +140,46 @@ def delays(outcomes: dict, keys: list[tuple[str, str]], path: Path, title: str) 
     return _save(fig, path)
 
 
+#: Room above and below the compensated run's range in Fig. 10 (fraction of the range).
+CLIP_MARGIN = 0.15
+
+
+def clipped_range(kept: np.ndarray, other: np.ndarray, time: np.ndarray,
+                  margin: float = CLIP_MARGIN) -> tuple[tuple[float, float], float | None]:
+    """The y range of ``kept`` (its finite values, padded by ``margin`` of their span), and
+    the first time at which ``other`` leaves it (None if it never does)."""
+    finite = kept[np.isfinite(kept)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (-1.0, 1.0)
+    pad = margin * max(hi - lo, 1e-12)
+    lo, hi = lo - pad, hi + pad
+    outside = ~np.isfinite(other) | (other < lo) | (other > hi)
+    return (lo, hi), (float(time[np.argmax(outside)]) if outside.any() else None)
+
+
 def compensation(outcomes: dict, road: str, label: str, path: Path) -> Path:
-    """Fig. 10: displacement and control force with and without compensation."""
+    """Fig. 10: displacement and control force with and without compensation. Both axes
+    are scaled to the compensated run (``ft``): the uncompensated one diverges, and on
+    its scale the compensated force would be a flat line; where it leaves the axes a note
+    says when, and how far it goes."""
     plt = _plt()
     fig, (a, b) = plt.subplots(2, 1, figsize=(8, 5.6))
-    for c in ("ft", "nocomp"):
-        o = outcomes[run_key(road, c)]
-        a.plot(o.time, o.signals["body_displacement"] * 100, **STYLE[c])
-        b.plot(o.time, o.signals["actuator_force"] / 1e3, **STYLE[c])
-    a.set_ylim(-15, 15)
+    ft, nocomp = outcomes[run_key(road, "ft")], outcomes[run_key(road, "nocomp")]
+    for ax, signal, scale in ((a, "body_displacement", 100.0), (b, "actuator_force", 1e-3)):
+        for c, o in (("ft", ft), ("nocomp", nocomp)):
+            ax.plot(o.time, o.signals[signal] * scale, **STYLE[c])
+        (lo, hi), leaves = clipped_range(ft.signals[signal] * scale,
+                                         nocomp.signals[signal] * scale, nocomp.time)
+        ax.set_ylim(lo, hi)
+        if leaves is not None:
+            unit = "cm" if signal == "body_displacement" else "kN"
+            peak = np.nanmax(np.abs(nocomp.signals[signal][np.isfinite(
+                nocomp.signals[signal])] * scale), initial=0.0)
+            ended = (f"; diverged at t = {nocomp.metrics['diverged_time']:.3g} s"
+                     if nocomp.metrics.get("diverged") else "")
+            ax.text(0.01, 0.04, f"axis clipped to the compensated run: no compensation "
+                    f"leaves it at t = {leaves:.3g} s (|peak| {peak:.3g} {unit}{ended})",
+                    transform=ax.transAxes, fontsize=7, color=STYLE["nocomp"]["color"],
+                    bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     a.set_ylabel("body displacement x1 (cm)")
     b.set_ylabel("control force U (kN)")
     a.set_title(f"With and without delay compensation, τ = 40 ms, {label}")
