@@ -140,6 +140,8 @@ def delays(outcomes: dict, keys: list[tuple[str, str]], path: Path, title: str) 
     return _save(fig, path)
 
 
+#: Ratio of a log axis's ends below which its minor ticks are labelled too.
+MINOR_LABEL_SPAN = 20.0
 #: Room above and below the compensated run's range in Fig. 10 (fraction of the range).
 CLIP_MARGIN = 0.15
 
@@ -266,7 +268,7 @@ def comfort_pareto(cells, z_max: float, path: Path) -> Path:
                         ha="right", va="top", fontsize=7)
             ax.set_xlim(0.0, max(limit, _finite_max(cells, metric)) * 1.12)
             ax.set_yscale("log")
-            _plain_ticks(ax.yaxis)
+            plain_ticks(ax.yaxis)
             ax.grid(alpha=0.3, which="both")
             ax.set_title(f"ISO 8608 class {road_class}", fontsize=9)
         row[0].set_ylabel("ISO 2631 a_w (m/s²)")
@@ -283,13 +285,18 @@ def comfort_pareto(cells, z_max: float, path: Path) -> Path:
     return _save(fig, path)
 
 
-def _plain_ticks(axis) -> None:
-    """Tick labels of a log axis as plain numbers ("0.6", not "6 x 10^-1")."""
+def plain_ticks(axis) -> None:
+    """Tick labels of a log axis as plain numbers ("0.6", not "6 x 10^-1"); the minor ticks
+    labelled only while the axis spans less than :data:`MINOR_LABEL_SPAN` (else they
+    collide)."""
     from matplotlib.ticker import FuncFormatter
 
-    plain = FuncFormatter(lambda v, _: f"{v:g}")
-    axis.set_major_formatter(plain)
-    axis.set_minor_formatter(plain)
+    def minor(value, _):
+        lo, hi = sorted(axis.get_view_interval())
+        return f"{value:g}" if lo > 0 and hi / lo < MINOR_LABEL_SPAN else ""
+
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_minor_formatter(FuncFormatter(minor))
 
 
 def _legend_marker(name: str) -> dict:

@@ -66,6 +66,12 @@ def is_quantity(key: str, values) -> bool:
     return key not in CATEGORICAL_KEYS and all(is_number(v) for v in values)
 
 
+def axis_label(metric: str) -> str:
+    """The metric with its unit, ``"vdv [m/s^1.75]"`` (the unit table writes the VDV's
+    exponent as ``m/s1.75``, which reads as a number)."""
+    return metric_label(metric).replace("m/s1.75", "m/s^1.75")
+
+
 def _tick(value) -> str:
     return f"{value:g}" if is_number(value) else str(value)
 
@@ -97,7 +103,7 @@ def what_ran(result: SweepResult) -> str:
             if len(values) == 1:
                 parts.append(f"{key} {values[0]}")
     n = len(result.runs)
-    return (f"{metric_label(spec.plot.metric)}, {n} run{'s' if n != 1 else ''}"
+    return (f"{axis_label(spec.plot.metric)}, {n} run{'s' if n != 1 else ''}"
             + (": " + "; ".join(parts) if parts else ""))
 
 
@@ -161,7 +167,7 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
                     controllers=x == "controller")
             ax.set_xlabel(_label(x))
         if x is not None:
-            ax.set_ylabel(metric_label(metric))
+            ax.set_ylabel(axis_label(metric))
         if spec.plot.log:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
@@ -228,7 +234,7 @@ def _heat_maps(plt, result, values, diverged, failed, x, y, combos, members, com
                             color="white", fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    fig.colorbar(image, ax=axes.ravel().tolist(), label=metric_label(result.spec.plot.metric))
+    fig.colorbar(image, ax=axes.ravel().tolist(), label=axis_label(result.spec.plot.metric))
     return fig
 
 
@@ -328,5 +334,5 @@ def _histogram(ax, values, metric):
         ax.axvline(mean, color="k", label=f"mean {mean:.4g}")
         ax.axvspan(mean - std, mean + std, color="k", alpha=0.1, label=f"±1 std {std:.3g}")
         ax.legend()
-    ax.set_xlabel(metric_label(metric))
+    ax.set_xlabel(axis_label(metric))
     ax.set_ylabel("runs")

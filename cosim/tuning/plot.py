@@ -2,9 +2,10 @@
 
 Every trial (grey: infeasible, blue: feasible), the Pareto front of the feasible ones (red,
 joined in order of the first objective), and the references on the same scenario (passive,
-the untuned controller, skyhook, LQR), each labelled, with a cross through an infeasible
-one. Axes are logarithmic and span the feasible trials and the references (an infeasible
-trial can be orders of magnitude off; the legend counts those outside). With one
+the untuned controller, skyhook, LQR), each labelled, in its controller's colour and
+marker (:mod:`cosim.study.palette`), with a cross through an infeasible one. Axes are
+logarithmic and span the feasible trials and the references (an infeasible trial can be
+orders of magnitude off; the legend counts those outside). With one
 objective the y axis is the trial number; with more than two, the first two are drawn.
 """
 
@@ -13,15 +14,17 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from cosim.metrics import metric_label
+from cosim.study.figures import plain_ticks
+from cosim.study.palette import look
+from cosim.sweep.plot import axis_label
 from cosim.tuning.search import TuningResult
 
 __all__ = ["plot_pareto"]
 
 #: Factor of room around the feasible trials and references on the log axes.
 AXIS_MARGIN = 1.15
-#: Marker of each reference (in the order of the legend).
-REFERENCE_MARKERS = ("s", "D", "^", "v", "P")
+#: Marker and edge colour of a reference the controller palette does not know.
+OTHER_REFERENCE = ("s", "black")
 
 
 def _finite(*values) -> bool:
@@ -68,24 +71,27 @@ def plot_pareto(result: TuningResult, path: str | Path) -> Path:
     if front:
         ax.plot(*zip(*front), "-o", color="tab:red", ms=5, lw=1.2, zorder=3,
                 label=f"Pareto front ({len(front)})")
-    for (label, evaluation), marker, point in zip(result.references.items(),
-                                                  REFERENCE_MARKERS, references):
+    for (label, evaluation), point in zip(result.references.items(), references):
         if not _finite(*point):
             continue
         text = label + ("" if evaluation.feasible else " (infeasible)")
-        ax.scatter(*point, marker=marker, s=70, facecolor="white", edgecolor="black",
-                   zorder=4, label=text)
+        known = look(label.split(" (")[0])  # "ft (untuned)" is drawn as ft
+        marker, colour = (known.marker, known.colour) if known else OTHER_REFERENCE
+        ax.scatter(*point, marker=marker, s=70, facecolor="white", edgecolor=colour,
+                   linewidths=1.6, zorder=4, label=text)
         if not evaluation.feasible:
             ax.scatter(*point, marker="x", s=70, color="black", zorder=5)
         ax.annotate(label, point, textcoords="offset points", xytext=(6, 6), fontsize=8)
     ax.set_xscale("log")
     ax.set_yscale("log" if y_name else "linear")
+    for axis in (ax.xaxis, ax.yaxis) if y_name else (ax.xaxis,):
+        plain_ticks(axis)
     if box:
         ax.set_xlim(*box[0])
         if box[1]:
             ax.set_ylim(*box[1])
-    ax.set_xlabel(metric_label(x_name))
-    ax.set_ylabel(metric_label(y_name) if y_name else "trial")
+    ax.set_xlabel(axis_label(x_name))
+    ax.set_ylabel(axis_label(y_name) if y_name else "trial")
     scenario = result.setup.scenario
     ax.set_title(f"cosim tune {result.setup.controller}: {len(result.trials)} trials, "
                  f"{len(result.feasible)} feasible\n{scenario.road} at {scenario.speed:g} m/s, "

@@ -63,3 +63,8 @@ def test_controllers_as_categories_take_the_palettes_colours(tmp_path, drawn):
     assert [line.get_color() for line in lines] == [
         LOOKS[c].colour for c in ("passive", "lqr-nopredict", "ft")]
     assert all(line.get_linestyle() == "None" for line in lines)
+
+
+def test_the_vdv_axis_reads_as_a_power():
+    assert sweep_plot.axis_label("vdv") == "vdv [m/s^1.75]"
+    assert sweep_plot.axis_label("body_acceleration_wk_rms") == "body_acceleration_wk_rms [m/s2]"
