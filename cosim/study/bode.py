@@ -40,10 +40,10 @@ def bode(responses: dict[str, FrequencyResponse], path: str | Path,
             phase_ax.semilogx(response.frequency, response.phase[output], **style)
         if linear is not None:
             f_fine, H = linear
-            gain_ax.loglog(f_fine, np.abs(H[output]), color="0.3", lw=0.8, ls="--",
+            gain_ax.loglog(f_fine, np.abs(H[output]), color="k", lw=0.8, ls="--",
                            label="passive, linear model")
             phase = np.degrees(np.unwrap(np.angle(H[output])))
-            phase_ax.semilogx(f_fine, phase, color="0.3", lw=0.8, ls="--",
+            phase_ax.semilogx(f_fine, phase, color="k", lw=0.8, ls="--",
                               label="passive, linear model")
         gain_ax.set_ylabel(f"{TITLES[output]} gain ({UNITS[output]})")
         phase_ax.set_ylabel(f"{TITLES[output]} phase (deg)")
