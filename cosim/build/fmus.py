@@ -35,7 +35,8 @@ from cosim.errors import ConfigurationError
 
 logger = logging.getLogger(__name__)
 
-
+#: The folder of a package that holds its C (cosim.build.native); not bundled here.
+NATIVE_FOLDER = "native"
 
 @dataclass(frozen=True)
 class FmuSource:
@@ -122,7 +123,9 @@ def build_script(script: Path, slave_class, source: FmuSource, out_dir: str | Pa
         for pkg in source.packages:
             dst = Path(tmp) / pkg
             src = Path(source_root) / pkg if source_root is not None else package_dir(pkg)
-            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+            # The C of the native flavour (package/native) stays out of the pythonfmu FMU.
+            shutil.copytree(src, dst, ignore=shutil.ignore_patterns("__pycache__", "*.pyc",
+                                                                    NATIVE_FOLDER))
             staged.append(dst)
         path = FmuBuilder.build_FMU(script, dest=out_dir, project_files=staged)
     # pythonfmu leaves the script's folder on sys.path; take it off again.
