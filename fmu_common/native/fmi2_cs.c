@@ -42,16 +42,22 @@
 int fmu_is_finite(double x) { return x - x == 0.0; /* NaN and inf give NaN */ }
 
 void fmu_format_real(char *buf, size_t size, double x) {
-    int precision;
-    if (x != x) {
-        snprintf(buf, size, "nan");
+    int digits, exponent;
+    const char *e;
+    if (!fmu_is_finite(x)) {
+        snprintf(buf, size, "%s", x != x ? "nan" : x > 0 ? "inf" : "-inf");
         return;
     }
-    for (precision = 1; precision < 17; ++precision) {
-        snprintf(buf, size, "%.*g", precision, x);
-        if (strtod(buf, NULL) == x) return;
+    for (digits = 1; digits < 17; ++digits) { /* the fewest digits that read back as x */
+        snprintf(buf, size, "%.*e", digits - 1, x);
+        if (strtod(buf, NULL) == x) break;
     }
-    snprintf(buf, size, "%.17g", x);
+    e = strchr(buf, 'e');
+    exponent = e ? atoi(e + 1) : 0;
+    if (exponent >= -4 && exponent < 16) { /* fixed notation, at least one decimal */
+        const int decimals = digits - 1 - exponent;
+        snprintf(buf, size, "%.*f", decimals > 0 ? decimals : 1, x);
+    }
 }
 
 char *fmu_strdup(const char *text) {
@@ -475,13 +481,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     }
     if (copy_inputs(inst) != 0) {
         size_t i;
+        size_t used = 0;
         inst->message[0] = '\0';
         for (i = 0; i < inst->n_real_inputs; ++i) {
             const size_t vr = inst->real_inputs[i];
-            char text[96];
+            if (fmu_is_finite(inst->values[vr].real) || used + 96 > sizeof inst->message) continue;
             fmu_format_real(a, sizeof a, inst->values[vr].real);
-            snprintf(text, sizeof text, "%s = %s", FMU_MODEL.variables[vr].name, a);
-            fmu_collect(inst, text);
+            used += (size_t)snprintf(inst->message + used, sizeof inst->message - used, "%s%s = %s",
+                                     used ? ", " : "", FMU_MODEL.variables[vr].name, a);
         }
         fmu_format_real(a, sizeof a, t);
         fmu_log(inst, fmi2Discard, "fmi2DoStep at t = %s s: a non-finite input (%s); the step "

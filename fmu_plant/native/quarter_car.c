@@ -13,14 +13,24 @@
 
 static int is_finite(double x) { return x - x == 0.0; }
 
-/* Shortest text that reads back as x (Python's repr without the ".0"). */
+/* Shortest text that reads back as x, laid out as Python's repr (600.0, 0.06, 1e-05). */
 static void format_real(char *buf, size_t size, double x) {
-    int precision;
-    for (precision = 1; precision < 17; ++precision) {
-        snprintf(buf, size, "%.*g", precision, x);
-        if (strtod(buf, NULL) == x) return;
+    int digits, exponent;
+    const char *e;
+    if (!is_finite(x)) {
+        snprintf(buf, size, "%s", x != x ? "nan" : x > 0 ? "inf" : "-inf");
+        return;
     }
-    snprintf(buf, size, "%.17g", x);
+    for (digits = 1; digits < 17; ++digits) { /* the fewest digits that read back as x */
+        snprintf(buf, size, "%.*e", digits - 1, x);
+        if (strtod(buf, NULL) == x) break;
+    }
+    e = strchr(buf, 'e');
+    exponent = e ? atoi(e + 1) : 0;
+    if (exponent >= -4 && exponent < 16) { /* fixed notation, at least one decimal */
+        const int decimals = digits - 1 - exponent;
+        snprintf(buf, size, "%.*f", decimals > 0 ? decimals : 1, x);
+    }
 }
 
 /* The fields in the order of QuarterCarParameters, with their rule: '+' > 0, '0' >= 0,
