@@ -124,8 +124,8 @@ int ctl_params_set_text(CtlParams *p, const char *name, const char *value);
  *  NULL: then nothing is reported). Returns the number of problems (0: usable). */
 int ctl_params_check(const CtlParams *p, CtlReport report, void *ctx);
 
-/** Number of fuzzy rules the parameters give (product of the centre counts), 0 if the
- *  FLS parameters are unusable. */
+/** Number of fuzzy rules the parameters give (product of the centre counts), 0 if any
+ *  parameter has a problem. */
 size_t ctl_params_n_rules(const CtlParams *p);
 
 /* --- instance ------------------------------------------------------------------------ */

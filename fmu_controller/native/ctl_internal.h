@@ -1,0 +1,130 @@
+/*
+ * ctl_internal.h - what the files of the controller core share: the parsed parameters,
+ * the fuzzy basis, the estimator and the instance struct. Not part of the API
+ * (controller.h is); the FMI glue needs none of it.
+ */
+#ifndef FTSC_CTL_INTERNAL_H
+#define FTSC_CTL_INTERNAL_H
+
+#include "controller.h"
+
+/* Adaptive laws (parameters.py ADAPTIVE_LAWS). */
+enum { CTL_LAW_FT, CTL_LAW_EMOD, CTL_LAW_SIGMA, CTL_LAW_GRADIENT, CTL_LAW_FROZEN };
+
+/* FLS input signals, in the order of parameters.py FLS_INPUT_SIGNALS. */
+enum { CTL_SIG_X1, CTL_SIG_X2, CTL_SIG_X2DOT, CTL_SIG_S, CTL_SIG_SDOT, CTL_N_SIGNALS };
+
+/** Length of a message buffer: room for a sentence quoting a full text parameter. */
+#define CTL_MESSAGE_SIZE (2 * CTL_TEXT_SIZE + 256)
+
+/** The parameters parsed from the text fields (valid only when the check found none). */
+typedef struct CtlConfig {
+    int law;
+    int filter_zoh;           /* filter_hold == "zoh" */
+    int ab2;                  /* integrator == "ab2" */
+    size_t n_inputs;
+    int signal[CTL_MAX_INPUTS];          /* CTL_SIG_* of each FLS input */
+    size_t n_centres[CTL_MAX_INPUTS];
+    double centres[CTL_MAX_CENTRES];     /* input 0's centres, then input 1's, ... */
+    double scaling[CTL_MAX_INPUTS];
+    size_t n_rules;
+} CtlConfig;
+
+/** Check p, reporting each problem; if cfg is not NULL and there is none, fill it.
+ *  Returns the number of problems (parameters.c). */
+int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *ctx);
+
+/** Shortest "%.*g" text of v that reads back as v, as Python's repr (parameters.c). */
+void ctl_format_double(char *out, size_t size, double v);
+
+/* --- filters.c ------------------------------------------------------------------------ */
+/** x_f,k = a x_f,k-1 + b0 u_k + b1 u_k-1: exact discretisation of 1/(kappa s + 1) (26). */
+void ctl_lowpass(double kappa, double h, int zoh, double *a, double *b0, double *b1);
+/** decay = exp(-ell h), weight = (1 - exp(-ell h)) / ell of the forgetting in (28). */
+void ctl_forgetting(double ell, double h, double *decay, double *weight);
+/** delay / h = whole + fraction, 0 <= fraction < 1, whole if within 1e-9 (split_delay).
+ *  Returns 0, or -1 if the whole steps do not fit in a size_t. */
+int ctl_split_delay(double delay, double h, size_t *whole, double *fraction);
+/** Python's round(): to nearest, ties to even. */
+double ctl_round_half_even(double x);
+
+/* --- fls.c ------------------------------------------------------------------------------ */
+typedef struct CtlBasis {
+    size_t n_inputs, n_rules;
+    int signal[CTL_MAX_INPUTS];
+    double gain[CTL_MAX_INPUTS];         /* s_i / sigma */
+    size_t count[CTL_MAX_INPUTS], offset[CTL_MAX_INPUTS];
+    size_t n_ordered[CTL_MAX_INPUTS];
+    double scaled[CTL_MAX_CENTRES];      /* c / sigma, lattice order */
+    double ordered[CTL_MAX_CENTRES];     /* sorted distinct c / sigma */
+    double midpoints[CTL_MAX_CENTRES];   /* between consecutive ordered centres */
+    double factors[CTL_MAX_CENTRES];     /* one-dimensional factors of the last call */
+} CtlBasis;
+
+void ctl_basis_init(CtlBasis *basis, const CtlConfig *cfg, double width);
+/** Phi (8) of the signals (x1, x2, x2dot, S, Sdot) into out[n_rules]. */
+void ctl_basis_evaluate(CtlBasis *basis, const double *signals, double *out);
+
+/* --- adaptation.c ------------------------------------------------------------------------ */
+/** H, G, q as scale * B, B = [[B_H, B_G], [B_G^T, B_q]] of size (n+1)^2 (adaptation.py). */
+typedef struct CtlEstimator {
+    size_t n;
+    int law, ab2;
+    double Gamma, L, nu, sigma_m, W_max, O_epsilon, h_Gamma, decay, weight;
+    double *B;            /* (n+1)^2, row-major */
+    double *z;            /* n+1 */
+    double *W;            /* n+1: W_hat and the -1 of [W_hat; -1] */
+    double *O_B;          /* n+1: O_B and a 0 */
+    double *HO_B;         /* n */
+    double *inc[2];       /* Adams-Bashforth increments, rows that take turns */
+    double *increment;    /* n */
+    double *work;         /* n*n + 2n for the eigenvalue solver */
+    double scale, O_scale, O_norm, lambda_min_H, W_norm;
+    unsigned long long updates;
+} CtlEstimator;
+
+/** Doubles the estimator's arrays need for n rules. */
+size_t ctl_estimator_doubles(size_t n);
+/** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles). */
+void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
+void ctl_estimator_reset(CtlEstimator *est, double W_initial);
+void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V);
+void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_before,
+                                       const double *Phi_f, double V, double V_before);
+void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
+void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
+/** Smallest eigenvalue of the symmetric n x n matrix a (row-major, stride lda); work has
+ *  n*n + 2n doubles (eigen.c). */
+double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work);
+
+/* --- the instance (core.c, state.c) --------------------------------------------------- */
+struct CtlInstance {
+    CtlAlloc alloc;
+    CtlFree dealloc;
+    CtlParams params;
+    CtlConfig cfg;
+    CtlBasis basis;
+    CtlEstimator est;
+    size_t n;
+    double *mem;                 /* one block: the estimator's arrays and the Phi rows */
+    double *Phi, *Phi_prev, *Phi_f, *Phi_f_prev;  /* the two pairs take turns */
+    /* fixed by the first step */
+    int configured;
+    double h, a, b0, b1, b1_held;
+    unsigned long long pe_check_steps;
+    size_t hist_whole, hist_size, hist_head;
+    double hist_fraction;
+    double *hist;                /* ring of the hist_size newest U samples */
+    /* the step's signals (core.py _SCALAR_STATE) */
+    unsigned long long k;
+    double U, r_f, Ntilde_f, S_f, Udot_f, e1, S, Sdot, e_u, U_tau, r, Ntilde, V, Udot,
+        Udot_applied;
+    int saturated;
+    double out[CTL_N_OUTPUTS];
+    char message[CTL_MESSAGE_SIZE];
+};
+
+/** Compensator delay split and history allocation for step h (core.c); 0 or -1. */
+int ctl_configure(CtlInstance *inst, double h);
+
+#endif /* FTSC_CTL_INTERNAL_H */

@@ -1,0 +1,488 @@
+/*
+ * parameters.c - start values, text parsing and checks of the controller parameters:
+ * the C counterpart of ControllerParameters.validate() (fmu_controller/parameters.py)
+ * and of SuspensionController.controller_parameters() (the slave's parsing of the text
+ * parameters, U_max >= 0 with 0 = off, coupling_delay_steps >= 0). Every problem is
+ * reported as one sentence naming the parameter, its value and its allowed range.
+ */
+#include <ctype.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "ctl_internal.h"
+
+static const char *const LAWS[] = {"ft", "emod", "sigma", "gradient", "frozen"};
+static const char *const SIGNALS[] = {"x1", "x2", "x2dot", "S", "Sdot"};
+static const char *const HOLDS[] = {"foh", "zoh"};
+static const char *const INTEGRATORS[] = {"ab2", "euler"};
+#define COUNT(a) (sizeof(a) / sizeof((a)[0]))
+
+static void set_text(char *dst, const char *src)
+{
+    strncpy(dst, src, CTL_TEXT_SIZE - 1);
+    dst[CTL_TEXT_SIZE - 1] = '\0';
+}
+
+void ctl_params_default(CtlParams *p)
+{
+    memset(p, 0, sizeof *p);
+    p->K = 10.0;
+    p->Lambda = 10.0;
+    p->k_s = 100.0;
+    p->kappa = 0.001;
+    p->ell = 1.0;
+    p->Gamma = 30.0;
+    p->L = 0.01;
+    p->m_s_nominal = 600.0;
+    p->tau_nominal = 0.04;
+    p->coupling_delay_steps = 1;
+    set_text(p->law, "ft");
+    p->delay_compensation = 1;
+    p->nu = 5.0e-4;
+    p->sigma_m = 1.0 / 300.0;
+    set_text(p->fls_inputs, "x1,x2,x2dot");
+    set_text(p->fls_centres, "-4,-3,3,4");
+    p->fls_width = 80.0;
+    set_text(p->fls_input_scaling, "1,1,1");
+    p->W_hat_initial = 0.0;
+    p->W_max = 2000.0;
+    p->O_epsilon = 1.0e-6;
+    p->U_max = 0.0;
+    p->pe_check_interval = 0.1;
+    set_text(p->filter_hold, "foh");
+    set_text(p->integrator, "ab2");
+}
+
+int ctl_params_set_text(CtlParams *p, const char *name, const char *value)
+{
+    char *dst;
+    size_t length;
+    if (p == NULL || name == NULL || value == NULL)
+        return -1;
+    if (strcmp(name, "law") == 0) dst = p->law;
+    else if (strcmp(name, "fls_inputs") == 0) dst = p->fls_inputs;
+    else if (strcmp(name, "fls_centres") == 0) dst = p->fls_centres;
+    else if (strcmp(name, "fls_input_scaling") == 0) dst = p->fls_input_scaling;
+    else if (strcmp(name, "filter_hold") == 0) dst = p->filter_hold;
+    else if (strcmp(name, "integrator") == 0) dst = p->integrator;
+    else return -1;
+    length = strlen(value);
+    if (length >= CTL_TEXT_SIZE) {
+        memcpy(dst, value, CTL_TEXT_SIZE); /* no NUL: "too long", reported by the check */
+        return 1;
+    }
+    memcpy(dst, value, length + 1);
+    return 0;
+}
+
+/* --- number formatting as Python's repr(float) ------------------------------------ */
+void ctl_format_double(char *out, size_t size, double v)
+{
+    char digits[40];
+    int precision, exponent;
+    if (isnan(v)) { snprintf(out, size, "nan"); return; }
+    if (isinf(v)) { snprintf(out, size, v > 0 ? "inf" : "-inf"); return; }
+    for (precision = 1; precision <= 17; ++precision) { /* shortest round trip */
+        snprintf(digits, sizeof digits, "%.*e", precision - 1, v);
+        if (strtod(digits, NULL) == v)
+            break;
+    }
+    exponent = atoi(strchr(digits, 'e') + 1);
+    if (exponent < -4 || exponent >= 16) { /* repr: 1e-05, 1.5e+16 */
+        char mantissa[40];
+        size_t m = (size_t)(strchr(digits, 'e') - digits);
+        memcpy(mantissa, digits, m);
+        mantissa[m] = '\0';
+        snprintf(out, size, "%se%c%02d", mantissa, exponent < 0 ? '-' : '+', abs(exponent));
+    } else {
+        int decimals = precision - 1 - exponent;
+        snprintf(out, size, "%.*f", decimals > 0 ? decimals : 0, v);
+        if (decimals <= 0 && strlen(out) + 2 < size)
+            strcat(out, ".0"); /* repr: 10.0 */
+    }
+}
+
+/* --- problems --------------------------------------------------------------------------- */
+typedef struct Problems {
+    CtlReport report;
+    void *ctx;
+    int count;
+} Problems;
+
+static void problem(Problems *pr, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+static void problem(Problems *pr, const char *format, ...)
+{
+    char message[CTL_MESSAGE_SIZE];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(message, sizeof message, format, args);
+    va_end(args);
+    pr->count += 1;
+    if (pr->report != NULL)
+        pr->report(pr->ctx, message);
+}
+
+/* "Parameter name = value is out of range: meaning must be allowed." */
+static void check_number(Problems *pr, const char *name, double value, const char *meaning,
+                         int positive)
+{
+    const int ok = isfinite(value) && (positive ? value > 0.0 : value >= 0.0);
+    if (!ok) {
+        char text[40];
+        ctl_format_double(text, sizeof text, value);
+        problem(pr, "Parameter %s = %s is out of range: %s must be %s.", name, text, meaning,
+                positive ? "a finite number > 0" : "a finite number >= 0");
+    }
+}
+
+static int terminated(Problems *pr, const char *name, const char *text)
+{
+    if (memchr(text, '\0', CTL_TEXT_SIZE) != NULL)
+        return 1;
+    problem(pr, "Parameter %s is longer than %d characters: this C build keeps at most that.",
+            name, CTL_TEXT_SIZE - 1);
+    return 0;
+}
+
+static int check_choice(Problems *pr, const char *name, const char *value,
+                        const char *const *choices, size_t n, const char *meaning)
+{
+    char listed[128] = "";
+    size_t i;
+    for (i = 0; i < n; ++i)
+        if (strcmp(value, choices[i]) == 0)
+            return (int)i;
+    for (i = 0; i < n; ++i) {
+        strcat(listed, i ? ", '" : "'");
+        strcat(listed, choices[i]);
+        strcat(listed, "'");
+    }
+    problem(pr, "Parameter %s = '%s' is unknown: %s must be one of %s.", name, value, meaning,
+            listed);
+    return -1;
+}
+
+/* --- lists ------------------------------------------------------------------------------ */
+static int is_blank(const char *begin, const char *end)
+{
+    for (; begin < end; ++begin)
+        if (!isspace((unsigned char)*begin))
+            return 0;
+    return 1;
+}
+
+/* float() of the text [begin, end): decimal, inf, infinity, nan, with surrounding blanks. */
+static int parse_float(const char *begin, const char *end, double *value)
+{
+    char buffer[CTL_TEXT_SIZE];
+    char *stop;
+    size_t i, n;
+    while (begin < end && isspace((unsigned char)*begin)) ++begin;
+    while (end > begin && isspace((unsigned char)end[-1])) --end;
+    n = (size_t)(end - begin);
+    if (n == 0 || n >= sizeof buffer)
+        return -1;
+    for (i = 0; i < n; ++i) /* strtod also reads hexadecimal and nan(...), float() not */
+        if (strchr("xX(", begin[i]) != NULL)
+            return -1;
+    memcpy(buffer, begin, n);
+    buffer[n] = '\0';
+    *value = strtod(buffer, &stop);
+    return *stop == '\0' ? 0 : -1;
+}
+
+/* The comma-separated numbers of [begin, end) (the slave's _floats); empty items are
+ * skipped. Returns the count, or -1 if an item is not a number. */
+static int parse_floats(const char *begin, const char *end, double *values, size_t room,
+                        size_t *count)
+{
+    *count = 0;
+    while (begin <= end) {
+        const char *comma = memchr(begin, ',', (size_t)(end - begin));
+        const char *item_end = comma ? comma : end;
+        if (!is_blank(begin, item_end)) {
+            double v;
+            if (parse_float(begin, item_end, &v) != 0)
+                return -1;
+            if (*count < room)
+                values[*count] = v;
+            *count += 1;
+        }
+        if (!comma)
+            break;
+        begin = comma + 1;
+    }
+    return 0;
+}
+
+static size_t parse_inputs(Problems *pr, const char *text, CtlConfig *cfg)
+{
+    const char *allowed = "{x1, x2, x2dot, S, Sdot}";
+    const char *begin = text;
+    size_t n = 0, i, j;
+    int unknown = 0, repeated = 0;
+    char unknown_names[CTL_TEXT_SIZE + 8] = "";
+    for (;;) {
+        const char *comma = strchr(begin, ',');
+        const char *end = comma ? comma : begin + strlen(begin);
+        while (begin < end && isspace((unsigned char)*begin)) ++begin;
+        while (end > begin && isspace((unsigned char)end[-1])) --end;
+        if (end > begin) {
+            int signal = -1;
+            for (j = 0; j < COUNT(SIGNALS); ++j)
+                if (strlen(SIGNALS[j]) == (size_t)(end - begin)
+                    && strncmp(SIGNALS[j], begin, (size_t)(end - begin)) == 0)
+                    signal = (int)j;
+            if (signal < 0) {
+                size_t used = strlen(unknown_names);
+                snprintf(unknown_names + used, sizeof unknown_names - used, "%s'%.*s'",
+                         unknown ? ", " : "", (int)(end - begin), begin);
+                unknown = 1;
+            }
+            for (i = 0; i < n && i < CTL_MAX_INPUTS; ++i)
+                if (signal >= 0 && cfg->signal[i] == signal)
+                    repeated = 1;
+            if (n < CTL_MAX_INPUTS)
+                cfg->signal[n] = signal;
+            ++n;
+        }
+        if (!comma)
+            break;
+        begin = comma + 1;
+    }
+    if (n == 0)
+        problem(pr, "Parameter fls_inputs = '%s' is invalid: it must be a non-empty list of "
+                "signal names from %s.", text, allowed);
+    if (unknown)
+        problem(pr, "Parameter fls_inputs = '%s' names unknown signals [%s]: allowed names "
+                "are %s.", text, unknown_names, allowed);
+    if (repeated)
+        problem(pr, "Parameter fls_inputs = '%s' repeats a signal: each signal may feed the "
+                "fuzzy basis once.", text);
+    return n;
+}
+
+/* fls_centres: one list, or one per input separated by ';'. Returns the number of sets. */
+static size_t parse_centres(Problems *pr, const char *text, size_t n_inputs, CtlConfig *cfg,
+                            int *ok)
+{
+    const char *begin = text, *end_all = text + strlen(text);
+    size_t sets = 0, total = 0, i;
+    int finite = 1;
+    *ok = 1;
+    for (;;) {
+        const char *semicolon = strchr(begin, ';');
+        const char *end = semicolon ? semicolon : end_all;
+        if (!is_blank(begin, end)) {
+            size_t count;
+            const size_t room = total < CTL_MAX_CENTRES ? CTL_MAX_CENTRES - total : 0;
+            if (parse_floats(begin, end, cfg->centres + total, room, &count) != 0) {
+                problem(pr, "Parameter fls_centres = '%.*s' is not a comma-separated list "
+                        "of numbers.", (int)(end - begin), begin);
+                *ok = 0;
+            } else if (count == 0) {
+                problem(pr, "Parameter fls_centres = '%.*s' is empty.", (int)(end - begin),
+                        begin);
+                *ok = 0;
+            }
+            if (sets < CTL_MAX_INPUTS)
+                cfg->n_centres[sets] = count;
+            total += count;
+            ++sets;
+        }
+        if (!semicolon)
+            break;
+        begin = semicolon + 1;
+    }
+    if (!*ok)
+        return 0;
+    if (sets == 1 && n_inputs != 1) { /* one list for every input */
+        const size_t m = cfg->n_centres[0];
+        for (i = 1; i < n_inputs && i < CTL_MAX_INPUTS && (i + 1) * m <= CTL_MAX_CENTRES; ++i) {
+            memcpy(cfg->centres + i * m, cfg->centres, m * sizeof(double));
+            cfg->n_centres[i] = m;
+        }
+        sets = n_inputs;
+        total = m * n_inputs;
+    }
+    if (total > CTL_MAX_CENTRES) {
+        problem(pr, "Parameter fls_centres = '%s' has %lu centres in all: this C build takes "
+                "at most %d.", text, (unsigned long)total, CTL_MAX_CENTRES);
+        *ok = 0;
+        return sets;
+    }
+    for (i = 0; i < total; ++i)
+        if (!isfinite(cfg->centres[i]))
+            finite = 0;
+    if (sets == 0)
+        problem(pr, "Parameter fls_centres = '%s' is mis-shaped: it must be a non-empty list "
+                "with one non-empty list of centres per input.", text);
+    if (!finite)
+        problem(pr, "Parameter fls_centres = '%s' contains non-finite or non-numeric values: "
+                "every centre must be a finite number.", text);
+    if (sets != 0 && n_inputs != 0 && sets != n_inputs)
+        problem(pr, "Parameter fls_centres = '%s' has %lu centre sets: it must have one per "
+                "FLS input, i.e. %lu.", text, (unsigned long)sets, (unsigned long)n_inputs);
+    *ok = sets != 0 && finite && (n_inputs == 0 || sets == n_inputs);
+    return sets;
+}
+
+static int parse_scaling(Problems *pr, const char *text, size_t n_inputs, CtlConfig *cfg)
+{
+    double values[CTL_MAX_INPUTS + 1];
+    size_t count, i;
+    int ok = 1;
+    if (parse_floats(text, text + strlen(text), values, COUNT(values), &count) != 0) {
+        problem(pr, "Parameter fls_input_scaling = '%s' is not a comma-separated list of "
+                "numbers.", text);
+        return 0;
+    }
+    if (count == 0) {
+        problem(pr, "Parameter fls_input_scaling = '%s' is empty.", text);
+        return 0;
+    }
+    for (i = 0; i < count && i < COUNT(values); ++i)
+        if (!(isfinite(values[i]) && values[i] > 0.0))
+            ok = 0;
+    if (!ok) {
+        problem(pr, "Parameter fls_input_scaling = '%s' is invalid: it must be a list of "
+                "finite numbers > 0.", text);
+        return 0;
+    }
+    if (count == 1) { /* one value for every input */
+        for (i = 0; i < CTL_MAX_INPUTS; ++i)
+            cfg->scaling[i] = values[0];
+        count = n_inputs;
+    } else if (count <= CTL_MAX_INPUTS) {
+        memcpy(cfg->scaling, values, count * sizeof(double));
+    }
+    if (n_inputs != 0 && count != n_inputs) {
+        problem(pr, "Parameter fls_input_scaling = '%s' has %lu entries: it must have one per "
+                "FLS input, i.e. %lu.", text, (unsigned long)count, (unsigned long)n_inputs);
+        return 0;
+    }
+    return 1;
+}
+
+int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *ctx)
+{
+    static const struct { const char *name; size_t offset; const char *meaning; int positive; }
+    NUMBERS[] = {
+        {"K", offsetof(CtlParams, K), "the gain of S (13) [1/s]", 1},
+        {"Lambda", offsetof(CtlParams, Lambda), "the gain of r (15) [1/s]", 1},
+        {"k_s", offsetof(CtlParams, k_s), "the feedback gain of (24) [1/s]", 1},
+        {"kappa", offsetof(CtlParams, kappa), "the filter time constant of (26) [s]", 1},
+        {"ell", offsetof(CtlParams, ell), "the forgetting rate of H and G (28) [1/s]", 1},
+        {"m_s_nominal", offsetof(CtlParams, m_s_nominal), "the nominal sprung mass [kg]", 1},
+        {"fls_width", offsetof(CtlParams, fls_width), "the Gaussian width sigma of (7)", 1},
+        {"O_epsilon", offsetof(CtlParams, O_epsilon), "the guard of O/|O| in (32) [m/s^2]", 1},
+        {"pe_check_interval", offsetof(CtlParams, pe_check_interval),
+         "the lambda_min(H) check interval [s]", 1},
+        {"Gamma", offsetof(CtlParams, Gamma), "the adaptation gain of (31) [1/s^2]", 0},
+        {"L", offsetof(CtlParams, L), "the leakage gain of (32) [-]", 0},
+        {"nu", offsetof(CtlParams, nu), "the e-modification gain [s^3/m]", 0},
+        {"sigma_m", offsetof(CtlParams, sigma_m), "the sigma-modification gain [s]", 0},
+        {"tau_nominal", offsetof(CtlParams, tau_nominal), "the nominal input delay [s]", 0},
+    };
+    CtlConfig local;
+    Problems pr;
+    size_t i, n_inputs = 0, n_sets = 0;
+    int centres_ok = 0, scaling_ok = 0, law = -1, hold = -1, integrator = -1;
+    char text[40], text2[40];
+    if (cfg == NULL)
+        cfg = &local;
+    memset(cfg, 0, sizeof *cfg);
+    pr.report = report;
+    pr.ctx = ctx;
+    pr.count = 0;
+    if (p == NULL) {
+        problem(&pr, "The controller parameters are missing (NULL).");
+        return pr.count;
+    }
+    if (p->coupling_delay_steps < 0)
+        problem(&pr, "Parameter coupling_delay_steps = %d is out of range: it must be an "
+                "integer >= 0.", p->coupling_delay_steps);
+    if (!(p->U_max >= 0.0)) {
+        ctl_format_double(text, sizeof text, p->U_max);
+        problem(&pr, "Parameter U_max = %s is out of range: the force limit must be >= 0 N "
+                "(0 switches it off).", text);
+    }
+    for (i = 0; i < COUNT(NUMBERS); ++i)
+        check_number(&pr, NUMBERS[i].name,
+                     *(const double *)((const char *)p + NUMBERS[i].offset),
+                     NUMBERS[i].meaning, NUMBERS[i].positive);
+    if (!(p->W_max > 0.0)) {
+        ctl_format_double(text, sizeof text, p->W_max);
+        problem(&pr, "Parameter W_max = %s is out of range: the projection radius [m/s^3] "
+                "must be a number > 0 (inf switches it off).", text);
+    }
+    if (terminated(&pr, "law", p->law))
+        law = check_choice(&pr, "law", p->law, LAWS, COUNT(LAWS), "the adaptive law");
+    if (terminated(&pr, "filter_hold", p->filter_hold))
+        hold = check_choice(&pr, "filter_hold", p->filter_hold, HOLDS, COUNT(HOLDS),
+                            "the filter discretisation");
+    if (terminated(&pr, "integrator", p->integrator))
+        integrator = check_choice(&pr, "integrator", p->integrator, INTEGRATORS,
+                                  COUNT(INTEGRATORS),
+                                  "the discretisation of (23), (28) and (31)");
+    if (terminated(&pr, "fls_inputs", p->fls_inputs))
+        n_inputs = parse_inputs(&pr, p->fls_inputs, cfg);
+    if (terminated(&pr, "fls_centres", p->fls_centres))
+        n_sets = parse_centres(&pr, p->fls_centres, n_inputs, cfg, &centres_ok);
+    if (terminated(&pr, "fls_input_scaling", p->fls_input_scaling))
+        scaling_ok = parse_scaling(&pr, p->fls_input_scaling, n_inputs, cfg);
+    cfg->n_rules = 0;
+    if (centres_ok && n_sets <= CTL_MAX_INPUTS) {
+        double rules = 1.0;
+        for (i = 0; i < n_sets; ++i)
+            rules *= (double)cfg->n_centres[i];
+        if (rules > CTL_MAX_RULES) {
+            ctl_format_double(text, sizeof text, rules);
+            problem(&pr, "Parameter fls_centres = '%s' gives %.0f rules: this C build takes "
+                    "at most %d.", p->fls_centres, rules, CTL_MAX_RULES);
+            centres_ok = 0;
+        } else {
+            cfg->n_rules = (size_t)rules;
+        }
+    }
+    if (!isfinite(p->W_hat_initial)) {
+        ctl_format_double(text, sizeof text, p->W_hat_initial);
+        problem(&pr, "Parameter W_hat_initial = %s is not finite: every initial weight must "
+                "be a finite number [m/s^3].", text);
+    } else if (centres_ok) {
+        double sum = 0.0, norm;
+        for (i = 0; i < cfg->n_rules; ++i)
+            sum += p->W_hat_initial * p->W_hat_initial;
+        norm = sqrt(sum);
+        if (norm > p->W_max) {
+            ctl_format_double(text2, sizeof text2, p->W_max);
+            problem(&pr, "Parameter W_hat_initial has norm %.6g: it must lie in the "
+                    "projection ball, norm <= W_max = %s.", norm, text2);
+        }
+    }
+    cfg->law = law;
+    cfg->filter_zoh = hold == 1;
+    cfg->ab2 = integrator == 0;
+    cfg->n_inputs = n_inputs;
+    (void)scaling_ok;
+    return pr.count;
+}
+
+int ctl_params_check(const CtlParams *p, CtlReport report, void *ctx)
+{
+    return ctl_check_parse(p, NULL, report, ctx);
+}
+
+size_t ctl_params_n_rules(const CtlParams *p)
+{
+    CtlConfig cfg;
+    return ctl_check_parse(p, &cfg, NULL, NULL) == 0 ? cfg.n_rules : 0;
+}
