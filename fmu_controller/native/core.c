@@ -132,8 +132,11 @@ void ctl_reset(CtlInstance *inst)
     size_t i;
     if (inst == NULL)
         return;
-    inst->configured = 0;
-    inst->h = 0.0;
+    inst->configured = 0; /* and what the first step fixes */
+    inst->h = inst->a = inst->b0 = inst->b1 = inst->b1_held = inst->hist_fraction = 0.0;
+    inst->est.decay = inst->est.weight = inst->est.h_Gamma = 0.0;
+    inst->pe_check_steps = 0;
+    inst->hist_whole = 0;
     inst->k = 0;
     inst->U = inst->r_f = inst->Ntilde_f = inst->S_f = inst->Udot_f = 0.0;
     inst->e1 = inst->S = inst->Sdot = inst->e_u = inst->U_tau = 0.0;

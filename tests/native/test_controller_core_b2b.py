@@ -29,8 +29,6 @@ relative bound above.
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -57,14 +55,7 @@ FLS_CONFIGURATIONS = (
 
 @pytest.fixture(scope="module")
 def lib(tmp_path_factory):
-    """The core as a shared library: built here from source, or the one named by
-    $CTL_CORE_LIB (the sanitizer run of test_controller_core_sanitizers.py)."""
-    prebuilt = os.environ.get("CTL_CORE_LIB")
-    if prebuilt:
-        return ctl_core.load(Path(prebuilt))
-    if ctl_core.find_compiler() is None:
-        pytest.skip("no C compiler (cc, gcc, clang or $CC) to build the C controller core")
-    return ctl_core.load(ctl_core.build_core(tmp_path_factory.mktemp("ctlcore")))
+    return ctl_core.library(tmp_path_factory)
 
 
 @st.composite

@@ -84,6 +84,19 @@ def build_core(out_dir: Path, extra_flags: tuple[str, ...] = (), compiler: str |
     return out
 
 
+def library(tmp_path_factory) -> ctypes.CDLL:
+    """The core for a test module's fixture: built into a temporary folder from source, or
+    the library named by $CTL_CORE_LIB (the sanitizer run); skips without a compiler."""
+    import pytest
+
+    prebuilt = os.environ.get("CTL_CORE_LIB")
+    if prebuilt:
+        return load(Path(prebuilt))
+    if find_compiler() is None:
+        pytest.skip("no C compiler (cc, gcc, clang or $CC) to build the C controller core")
+    return load(build_core(tmp_path_factory.mktemp("ctlcore")))
+
+
 def load(path: Path) -> ctypes.CDLL:
     """Load the library and declare the signatures of controller.h."""
     lib = ctypes.CDLL(str(path))
