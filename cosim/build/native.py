@@ -69,15 +69,18 @@ class NativeModel:
 
     model_identifier: str
     folders: tuple[str, ...]
-    """``package/native`` folders holding the model's C (the layer's is added)."""
+    """``package/native[/sub]`` folders holding the model's C (the layer's is added)."""
 
 
-#: The models with a native flavour.
+#: The models with a native flavour. The controller's glue sits in a folder of its own, so
+#: that its FMI-free core (``fmu_controller/native/*.c``) builds without the layer.
 NATIVE_MODELS: dict[str, NativeModel] = {
-    "QuarterCarPlant": NativeModel("QuarterCarPlant", ("fmu_plant",)),
+    "QuarterCarPlant": NativeModel("QuarterCarPlant", ("fmu_plant/native",)),
+    "SuspensionController": NativeModel("SuspensionController",
+                                        ("fmu_controller/native", "fmu_controller/native/fmu")),
 }
 
-LAYER_PACKAGE = "fmu_common"
+LAYER_FOLDER = "fmu_common/native"
 
 
 def find_compiler() -> list[str] | None:
@@ -112,9 +115,13 @@ def c_files(name: str) -> list[Path]:
     """Every C file and header of the native FMU ``name`` in the installed packages."""
     model = _model(name)
     files = []
-    for package in (LAYER_PACKAGE, *model.folders):
-        folder = package_dir(package) / "native"
-        files += sorted(p for p in folder.iterdir() if p.suffix in (".c", ".h"))
+    for folder in (LAYER_FOLDER, *model.folders):
+        package, _, sub = folder.partition("/")
+        path = package_dir(package) / sub
+        files += sorted(p for p in path.iterdir() if p.suffix in (".c", ".h"))
+    if len({p.name for p in files}) != len(files):
+        raise ConfigurationError(f"The C files of the native {name} do not have unique names "
+                                 f"(sources/ is one folder).")
     return files
 
 
