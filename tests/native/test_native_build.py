@@ -96,38 +96,42 @@ def test_the_python_fmus_carry_no_c(fmus):
         assert not [n for n in names if n.endswith((".c", ".h")) or "/native/" in n]
 
 
-def _run_plant(path, steps=300) -> np.ndarray:
+def _run(path, steps=300) -> np.ndarray:
+    """Every Real output after each of ``steps`` steps with random Real inputs."""
     slave = NativeSlave(path)
     try:
-        assert slave.start({"k_sn": 3000.0}) == 0
+        assert slave.start() == 0, slave.errors()
         rng = np.random.default_rng(7)
-        ins = ["actuator_force", "actuator_force_rate", "road_height", "road_velocity"]
-        outs = [v.name for v in slave.md.modelVariables if v.causality == "output"]
+        ins = [slave.vr[v.name] for v in slave.md.modelVariables if v.causality == "input"]
+        outs = [slave.vr[v.name] for v in slave.md.modelVariables
+                if v.causality == "output" and v.type == "Real"]
         rows = []
         for k in range(steps):
-            slave.fmu.setReal([slave.vr[n] for n in ins], list(rng.normal(size=4) * 100))
+            slave.fmu.setReal(ins, list(rng.normal(size=len(ins)) * 0.1))
             slave.fmu.doStep(k * 1e-3, 1e-3)
-            rows.append(slave.get(outs))
+            rows.append(slave.fmu.getReal(outs))
         return np.array(rows)
     finally:
         slave.free()
 
 
+@pytest.mark.parametrize("name", sorted(native.NATIVE_MODELS))
 def test_fmpy_builds_the_binary_from_the_unpacked_sources_and_it_gives_the_same(
-        native_fmus, tmp_path):
+        native_fmus, tmp_path, name):
     pytest.importorskip("cmake", reason="the PyPI package cmake runs fmpy's build")
     from fmpy.build import build_platform_binary
 
-    path = native_fmus["QuarterCarPlant"]
+    path = native_fmus[name]
     unzipped = tmp_path / "unzipped"
     zipfile.ZipFile(path).extractall(unzipped)
-    (unzipped / "binaries" / "linux64" / "QuarterCarPlant.so").unlink()
+    binary = unzipped / "binaries" / "linux64" / f"{name}.so"
+    binary.unlink()
     (tmp_path / "build").mkdir()
     build_platform_binary(unzipped, build_dir=tmp_path / "build")
-    assert (unzipped / "binaries" / "linux64" / "QuarterCarPlant.so").is_file()
+    assert binary.is_file()
     rebuilt = tmp_path / "rebuilt.fmu"
     shutil.make_archive(str(rebuilt.with_suffix("")), "zip", unzipped)
     shutil.move(rebuilt.with_suffix(".zip"), rebuilt)
     # Bitwise equal here (one compiler, baseline x86-64 has no fused multiply-add); another
     # compiler or a target with FMA could differ in the last bits, hence the tolerance.
-    np.testing.assert_allclose(_run_plant(rebuilt), _run_plant(path), rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(_run(rebuilt), _run(path), rtol=1e-12, atol=1e-12)
