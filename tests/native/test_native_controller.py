@@ -1,0 +1,106 @@
+"""The native SuspensionController through FMI: its refusals the FMI way and its FMU state
+(the core itself is compared with the Python one in test_controller_core_*.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from support.native_fmi import NativeSlave
+
+pytestmark = pytest.mark.integration
+
+FMI_OK, FMI_DISCARD, FMI_ERROR = 0, 2, 3
+H = 1e-3
+SENSORS = ("body_displacement", "body_velocity", "body_acceleration")
+OUTPUTS = ("actuator_force", "actuator_force_rate", "S", "r", "e_u", "regression_target",
+           "W_norm", "O_norm", "lambda_min_H", "W_hat[1]", "W_hat[64]")
+
+
+@pytest.fixture
+def controller(native_fmus):
+    slave = NativeSlave(native_fmus["SuspensionController"], "controller")
+    yield slave
+    slave.free()
+
+
+def _drive(slave, k0: int, n: int, seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    vrs = [slave.vr[s] for s in SENSORS]
+    rows = []
+    for k in range(k0, k0 + n):
+        slave.fmu.setReal(vrs, list(rng.normal(size=3) * [0.02, 0.2, 2.0]))
+        slave.fmu.doStep(k * H, H)
+        rows.append(slave.get(OUTPUTS))
+    return np.array(rows)
+
+
+def test_a_bad_parameter_is_fmi2error_at_exit_init_with_one_message(controller):
+    controller.fmu.setupExperiment(startTime=0.0)
+    controller.fmu.enterInitializationMode()
+    controller.set("Gamma", -5.0)
+    controller.set("law", "fastest%s%n")
+    assert controller.status("exitInitializationMode") == FMI_ERROR
+    assert len(controller.errors()) == 1
+    text = controller.errors()[0]
+    assert "Gamma" in text and "-5.0" in text
+    assert "fastest%s%n" in text  # the text reaches a printf-style logger intact
+    assert controller.status("doStep", 0.0, H) == FMI_ERROR
+
+
+def test_a_text_parameter_too_long_is_refused(controller):
+    controller.fmu.setupExperiment(startTime=0.0)
+    controller.fmu.enterInitializationMode()
+    controller.set("fls_centres", ",".join(["1"] * 600))
+    assert controller.status("exitInitializationMode") == FMI_ERROR
+    assert "fls_centres" in controller.errors()[-1]
+
+
+def test_a_non_finite_sensor_is_discarded_with_the_outputs_held(controller):
+    assert controller.start({"tau_nominal": 0.04}) == FMI_OK
+    _drive(controller, 0, 50, seed=1)
+    held = controller.get(OUTPUTS)
+    controller.set("body_velocity", math.inf)
+    assert controller.status("doStep", 50 * H, H) == FMI_DISCARD
+    assert controller.get(OUTPUTS) == held
+    assert "body_velocity = inf" in controller.errors()[-1]
+
+
+def test_another_step_size_than_the_first_is_fmi2error(controller):
+    assert controller.start() == FMI_OK
+    _drive(controller, 0, 3, seed=2)
+    before = controller.get(OUTPUTS)
+    assert controller.status("doStep", 3 * H, 2 * H) == FMI_ERROR
+    assert "fixed step" in controller.errors()[-1]
+    assert controller.get(OUTPUTS) == before
+    assert controller.status("doStep", 3 * H, H) == FMI_OK  # and it goes on
+
+
+def test_state_round_trips_mid_run_are_bitwise(controller, native_fmus):
+    assert controller.start({"tau_nominal": 0.04, "law": "emod"}) == FMI_OK
+    _drive(controller, 0, 100, seed=3)
+    state = controller.fmu.getFMUstate()
+    data = controller.fmu.serializeFMUstate(state)
+    first = _drive(controller, 100, 200, seed=4)
+    controller.fmu.setFMUstate(state)
+    np.testing.assert_array_equal(_drive(controller, 100, 200, seed=4), first)
+    controller.fmu.freeFMUstate(state)
+    other = NativeSlave(native_fmus["SuspensionController"], "other")
+    try:  # a new instance, never initialised: the state brings parameters and core
+        other.fmu.setFMUstate(other.fmu.deSerializeFMUstate(data))
+        np.testing.assert_array_equal(_drive(other, 100, 200, seed=4), first)
+    finally:
+        other.free()
+
+
+def test_a_corrupted_state_is_refused_and_changes_nothing(controller):
+    assert controller.start() == FMI_OK
+    _drive(controller, 0, 20, seed=5)
+    data = bytearray(controller.fmu.serializeFMUstate(controller.fmu.getFMUstate()))
+    before = controller.get(OUTPUTS)
+    data[-100] ^= 0x01
+    assert controller.status("deSerializeFMUstate", bytes(data)) == FMI_ERROR
+    assert "checksum" in controller.errors()[-1]
+    assert controller.status("deSerializeFMUstate", bytes(data[:50])) == FMI_ERROR
+    assert controller.get(OUTPUTS) == before
