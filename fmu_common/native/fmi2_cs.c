@@ -23,7 +23,7 @@
  *                state that does not fit, a function this FMU does not offer;
  *   fmi2Fatal    never (no failure here leaves the instance unusable).
  * Every status above fmi2OK comes with one log message through the host's logger (when it
- * gave one), the text passed as the argument of "%s".
+ * gave one), safe for printf-style loggers (see fmu_log).
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -70,15 +70,25 @@ char *fmu_strdup(const char *text) {
 void fmu_log(const FmuInstance *inst, fmi2Status status, const char *fmt, ...) {
     static const char *const CATEGORY[] = {"logAll", "logStatusWarning", "logStatusDiscard",
                                            "logStatusError", "logStatusFatal", "logAll"};
-    char text[FMU_MESSAGE_SIZE];
+    char text[FMU_MESSAGE_SIZE], safe[2 * FMU_MESSAGE_SIZE];
+    size_t i, n = 0;
     va_list args;
     if (inst == NULL || inst->callbacks.logger == NULL) return;
     if (status == fmi2OK && !inst->logging_on) return;
     va_start(args, fmt);
     vsnprintf(text, sizeof text, fmt, args);
     va_end(args);
+    /* The text becomes the logger's format with every '%' doubled: a printf-style logger
+     * prints it as it is and reads no argument; a logger that does not format (a ctypes
+     * callback such as the project's master has) undoes the doubling, as for the Python
+     * flavour (fmu_common/slave.py safe_log_text). */
+    for (i = 0; text[i] != '\0'; ++i) {
+        if (text[i] == '%') safe[n++] = '%';
+        safe[n++] = text[i];
+    }
+    safe[n] = '\0';
     inst->callbacks.logger(inst->callbacks.componentEnvironment, inst->name, status,
-                           CATEGORY[status <= fmi2Pending ? status : 0], "%s", text);
+                           CATEGORY[status <= fmi2Pending ? status : 0], safe);
 }
 
 void fmu_collect(void *ctx, const char *message) {

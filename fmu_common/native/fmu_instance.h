@@ -39,7 +39,7 @@ typedef struct FmuInstance {
     char message[FMU_MESSAGE_SIZE]; /* reports of the model joined into one message */
 } FmuInstance;
 
-/* Log text with a status through the host's logger (if any), as the argument of "%s". */
+/* Log text with a status through the host's logger (if any), safe for printf ('%' doubled). */
 FMU_INTERNAL void fmu_log(const FmuInstance *inst, fmi2Status status, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 3, 4)))

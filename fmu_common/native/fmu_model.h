@@ -12,8 +12,8 @@
  * is never a second hand-kept list.
  *
  * Messages: a model reports each problem as one full sentence through an FmuReport; the
- * layer joins them into ONE log message and passes it to the host's logger as the argument
- * of "%s", so any character (a '%' in a parameter text) is safe.
+ * layer joins them into ONE log message and passes it to the host's logger with every '%'
+ * doubled, so any character (a '%' in a parameter text) is safe for a printf-style logger.
  */
 #ifndef FTSC_FMU_MODEL_H
 #define FTSC_FMU_MODEL_H

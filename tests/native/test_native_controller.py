@@ -104,3 +104,20 @@ def test_a_corrupted_state_is_refused_and_changes_nothing(controller):
     assert "checksum" in controller.errors()[-1]
     assert controller.status("deSerializeFMUstate", bytes(data[:50])) == FMI_ERROR
     assert controller.get(OUTPUTS) == before
+
+
+def test_the_masters_error_names_the_refused_parameter(native_fmus):
+    """The project's master logs through a ctypes callback that does not format: the text
+    reaches it with '%' doubled, which it undoes (as for the Python flavour)."""
+    from cosim.engine.fmu_instance import FMUInstance
+    from cosim.errors import FMUStepError
+
+    inst = FMUInstance(native_fmus["SuspensionController"], "controller")
+    try:
+        with pytest.raises(FMUStepError) as info:
+            inst.initialize(0.0, 1.0, {"Gamma": -5.0, "law": "x%sy"})
+    finally:
+        inst.free()
+    text = str(info.value)
+    assert "exitInitializationMode returned Error" in text
+    assert "Gamma = -5.0 is out of range" in text and "'x%sy'" in text

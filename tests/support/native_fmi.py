@@ -1,8 +1,9 @@
 """Direct FMI 2.0 calls into a native FMU through fmpy's ``FMU2Slave``, with every status
 returned (not raised) and every log message kept.
 
-The native FMUs pass their text as the argument of ``"%s"``; fmpy's logger proxy
-(``fmpy.logging.addLoggerProxy``) formats it in C before the Python callback gets it.
+The native FMUs pass their text as the format with every ``%`` doubled; fmpy's logger proxy
+(``fmpy.logging.addLoggerProxy``) formats it with ``vsnprintf`` before the Python callback
+gets it, as a printf-style logger of a C host would.
 """
 
 from __future__ import annotations
