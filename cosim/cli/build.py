@@ -5,7 +5,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from cosim.build import build_all
+from cosim.build.native import build_native_all, native_supported
 from cosim.cli.common import EXIT_OK, subcommand_parser
+from cosim.errors import ConfigurationError
 
 HELP = "build the project's FMUs from source"
 DESCRIPTION = """\
@@ -34,10 +37,6 @@ def add_parser(subparsers):
 
 
 def cmd_build(args) -> int:
-    from cosim.build import build_all
-    from cosim.build.native import build_native_all, native_supported
-    from cosim.errors import ConfigurationError
-
     flavour = args.fmus
     why = native_supported()
     if flavour is None:

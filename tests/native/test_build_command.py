@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-import cosim.build
+import cosim.cli.build
 from cosim.build import native
 from cosim.cli.main import main
 
@@ -29,7 +29,7 @@ def test_native_only_goes_into_dir_native(tmp_path):
 def no_compiler(monkeypatch):
     monkeypatch.setattr(native, "find_compiler", lambda: None)
     built = []
-    monkeypatch.setattr(cosim.build, "build_all", lambda out: built.append(out) or {})
+    monkeypatch.setattr(cosim.cli.build, "build_all", lambda out: built.append(out) or {})
     return built
 
 
