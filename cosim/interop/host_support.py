@@ -13,6 +13,8 @@ project's packages are bundled under ``resources/``).
   the FMU does not record them (:mod:`cosim.build.host_paths` does at build time).
   :func:`host_env` works out both for this installation.
 * A standalone FMU (:mod:`cosim.build.standalone`) needs neither.
+* A native FMU (:mod:`cosim.build.native`, ``needsExecutionTool="false"``) holds no Python
+  at all and needs nothing.
 """
 
 from __future__ import annotations
@@ -21,8 +23,10 @@ import os
 import site
 import sys
 import sysconfig
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 from cosim.build.host_paths import (embedded_paths, model_identifier, module_folder,
                                     third_party_imports)
@@ -44,11 +48,15 @@ class HostEnvironment:
     pythonpath: list[str] = field(default_factory=list)
     embedded_paths: list[str] | None = None
     standalone: bool = False
+    native: bool = False
+    """A native FMU: no Python in it, nothing needed."""
     problems: list[str] = field(default_factory=list)
 
     def variables(self) -> dict[str, str]:
         """Environment variables to set (empty when none is needed)."""
         out = {}
+        if self.native:
+            return out
         if self.libpython is not None and not self.standalone:
             out["LD_PRELOAD"] = str(self.libpython)
         if self.pythonpath:
@@ -59,6 +67,10 @@ class HostEnvironment:
         """Shell lines (``eval "$(cosim host-env FMU)"``) with comments saying why."""
         lines = [f"# {self.fmu.name} ({self.model_identifier}) in a non-Python FMI host, with "
                  f"Python {self.python_version} ({self.python})"]
+        if self.native:
+            return (f"# {self.fmu.name} ({self.model_identifier}) is a native FMU "
+                    f"(needsExecutionTool=false): it needs only libc and libm, no environment "
+                    f"variable in any host.\n")
         for problem in self.problems:
             lines.append(f"# PROBLEM: {problem}")
         if self.standalone:
@@ -80,6 +92,15 @@ class HostEnvironment:
                          f"default path)")
         lines.append("# Python hosts (fmpy, libcosimpy, ecospy) on this interpreter need neither.")
         return "\n".join(lines) + "\n"
+
+
+def needs_execution_tool(fmu_path: str | Path) -> bool:
+    """The ``needsExecutionTool`` flag of the FMU's model description (true for pythonfmu's
+    FMUs, false for the native ones)."""
+    with zipfile.ZipFile(fmu_path) as zf:
+        root = ET.fromstring(zf.read("modelDescription.xml"))
+    cs = root.find("CoSimulation")
+    return cs is not None and cs.get("needsExecutionTool", "false") == "true"
 
 
 def _quote(text: str) -> str:
@@ -110,6 +131,10 @@ def host_env(fmu_path: str | Path) -> HostEnvironment:
     if not fmu_path.is_file():
         raise ConfigurationError(f"FMU file {str(fmu_path)!r} does not exist.")
     model = model_identifier(fmu_path)
+    if not needs_execution_tool(fmu_path):
+        return HostEnvironment(fmu=fmu_path, model_identifier=model, python=sys.executable,
+                               python_version=sysconfig.get_python_version(), libpython=None,
+                               native=True)
     env = HostEnvironment(fmu=fmu_path, model_identifier=model, python=sys.executable,
                           python_version=sysconfig.get_python_version() + "."
                           + str(sys.version_info.micro), libpython=libpython_path(),

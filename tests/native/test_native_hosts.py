@@ -24,6 +24,7 @@ from support.paths import SUPPORT
 from support.valgrind import require_valgrind
 
 from cosim.build.native import build_native_fmu, unpacked_binary_needs
+from cosim.interop import host_support
 
 pytestmark = pytest.mark.integration
 
@@ -117,6 +118,9 @@ def test_the_c_host_runs_the_native_fmu_without_python(c_host, native_fmus, tmp_
     maps = subprocess.run(["ldd", str(cmd[1])], check=True, capture_output=True,
                           text=True).stdout
     assert "python" not in maps.lower()
+    env = host_support.host_env(fmu)  # what cosim host-env prints: nothing is needed
+    assert env.native and env.variables() == {} and env.problems == []
+    assert "needs only libc and libm, no environment variable" in env.text()
 
 
 def _memcheck_errors(xml_file: Path) -> list[str]:
