@@ -121,3 +121,19 @@ def test_the_masters_error_names_the_refused_parameter(native_fmus):
     text = str(info.value)
     assert "exitInitializationMode returned Error" in text
     assert "Gamma = -5.0 is out of range" in text and "'x%sy'" in text
+
+
+def test_integer_boolean_and_string_parameters_are_set_and_read_by_type(controller):
+    controller.fmu.setupExperiment(startTime=0.0)
+    controller.fmu.enterInitializationMode()
+    vr = controller.vr
+    controller.fmu.setInteger([vr["coupling_delay_steps"]], [0])
+    controller.fmu.setBoolean([vr["delay_compensation"]], [False])
+    controller.fmu.setString([vr["law"], vr["integrator"]], ["sigma", "euler"])
+    assert controller.fmu.getInteger([vr["coupling_delay_steps"]]) == [0]
+    assert controller.fmu.getBoolean([vr["delay_compensation"]]) == [False]
+    assert controller.fmu.getString([vr["law"], vr["integrator"]]) == [b"sigma", b"euler"]
+    assert controller.status("getBoolean", [vr["coupling_delay_steps"]]) == FMI_ERROR
+    controller.fmu.setInteger([vr["coupling_delay_steps"]], [-1])
+    assert controller.status("exitInitializationMode") == FMI_ERROR
+    assert "coupling_delay_steps" in controller.errors()[-1]
