@@ -11,6 +11,7 @@ module                 what it holds
 ``isolation``          every build's Python code under names unique to its content
 ``standalone``         an FMU that needs no environment variable in a C host
 ``archive``            reading and rewriting an FMU archive in one piece
+``native``             the native FMUs: the models in C99, the same model description
 =====================  ============================================================
 """
 
