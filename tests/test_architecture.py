@@ -15,8 +15,9 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-from cosim.build import FMU_SOURCES
 from support.paths import PACKAGES, REPO, project_files
+
+from cosim.build import FMU_SOURCES
 
 PROJECT = PACKAGES
 MAX_LINES = 450

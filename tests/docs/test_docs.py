@@ -8,12 +8,12 @@ import importlib
 import re
 
 import pytest
+from support.paths import REPO
 
 from cosim.engine.controllers import SCALAR_DIAGNOSTICS
 from cosim.engine.experiment import ControllerFMU, Experiment
 from cosim.engine.master import run
 from cosim.roads import BumpRoad
-from support.paths import REPO
 
 #: The row that stands for the 64 per-rule weights of the controller.
 WEIGHTS_ROW = "W_hat[1]` … `W_hat[64]"

@@ -26,8 +26,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from support.first_order_record import (EVERY, NEW_SETTINGS, RUNS, read_csv, record,
-                                        recorded_columns, sample_rows)
+from support.first_order_record import (
+    EVERY,
+    NEW_SETTINGS,
+    RUNS,
+    read_csv,
+    record,
+    recorded_columns,
+    sample_rows,
+)
 from support.paths import SUPPORT
 
 from cosim.engine.point import RunPoint, run_point
