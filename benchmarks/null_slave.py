@@ -22,8 +22,8 @@ class NullSlave(TableSlave):
     def step(self, current_time: float, step_size: float) -> bool:
         return True
 
-    def core_state(self) -> dict:
+    def snapshot_core(self) -> dict:
         return {}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         pass

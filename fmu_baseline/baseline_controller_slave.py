@@ -11,12 +11,11 @@ step size; a later step of another size is refused (``fmi2Fatal``).
 
 from __future__ import annotations
 
-import math
-
-from fmu_baseline.core import BaselineCore, BaselineDivergenceError, BaselineStepError
+from fmu_baseline.core import BaselineCore
 from fmu_baseline.parameters import (GAIN_NAMES, LAWS, BaselineConfigurationError,
                                      BaselineParameters)
-from fmu_common.slave import TableSlave, Variable
+from fmu_common.core_slave import CoreSlave, force_limit
+from fmu_common.slave import Variable
 
 _D = BaselineParameters()
 
@@ -94,13 +93,17 @@ _OUTPUTS = (
 )
 
 
-class BaselineController(TableSlave):
+class BaselineController(CoreSlave):
     """Skyhook, groundhook, hybrid or LQR (with a state predictor over the input delay)."""
 
     description = ("Baseline active-suspension controllers: skyhook, groundhook, hybrid, and "
                    "full-state LQR with or without a state predictor over the input delay")
 
     VARIABLES = _PARAMETERS + _INPUTS + _OUTPUTS
+    STEP_INPUTS = tuple(v.name for v in _INPUTS)  # x1, x2, x3, x4, F: the core's order
+    HELD = "the last force command is held"
+    FIXED_STEP = ("The predictor is discretised for the step of the first doStep "
+                  "(canHandleVariableCommunicationStepSize = false).")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -109,16 +112,13 @@ class BaselineController(TableSlave):
 
     def baseline_parameters(self) -> BaselineParameters:
         """The FMU parameters as :class:`BaselineParameters`, checked."""
-        problems = []
-        if not (isinstance(self.U_max, float | int) and self.U_max >= 0):
-            problems.append(f"Parameter U_max = {self.U_max!r} is out of range: the force limit "
-                            f"must be >= 0 N (0 switches it off).")
+        U_max, problems = force_limit(self.U_max)
         values = {name: getattr(self, name) for name in (
             "c_sky", "c_ground", "alpha", *GAIN_NAMES, "tau_nominal", "m_s_nominal",
             "m_u_nominal", "b_s_nominal", "k_s_nominal", "k_t_nominal", "b_t_nominal")}
         params = BaselineParameters(law=str(self.law), predictor=bool(self.predictor),
                                     force_ramps=bool(self.force_ramps),
-                                    U_max=self.U_max if self.U_max > 0 else math.inf, **values)
+                                    U_max=U_max, **values)
         problems += params.validate()
         if problems:
             raise BaselineConfigurationError(problems)
@@ -133,42 +133,25 @@ class BaselineController(TableSlave):
         self.params = self.baseline_parameters()
         self.core = None  # built at the first step, when the step size is known
 
-    def _build_core(self, step_size: float) -> None:
+    def build_core(self, step_size: float) -> None:
         self.core = BaselineCore(self.params, step_size, self._start_time)
 
-    def step(self, current_time: float, step_size: float) -> bool:
-        x = (self.body_displacement, self.body_velocity, self.wheel_displacement,
-             self.wheel_velocity, self.tire_force)
-        if not math.isfinite(x[0] + x[1] + x[2] + x[3] + x[4]):  # NaN or inf in any of them
-            self.log_error(f"{self.instance_name}: non-finite input (body_displacement, "
-                           f"body_velocity, wheel_displacement, wheel_velocity, tire_force) = "
-                           f"{x!r} at t = {current_time!r} s; the step is discarded and the last "
-                           f"force command is held.")
-            return False
-        if self.core is None:
-            self._build_core(step_size)
-        try:
-            self.core.step(*x, step_size)
-        except BaselineStepError as exc:  # another step size than the first: fmi2Fatal
-            self.refuse(f"{exc} The predictor is discretised for the step of the first doStep "
-                        f"(canHandleVariableCommunicationStepSize = false).")
-        except BaselineDivergenceError as exc:  # numerical trouble: fmi2Discard
-            self.log_error(f"{self.instance_name}: {exc} The step is discarded and the last "
-                           f"force command is held.")
-            return False
+    def advance_core(self, inputs: tuple, step_size: float) -> None:
+        self.core.step(*inputs, step_size)
+
+    def copy_outputs(self) -> None:
         (self.actuator_force, self.force_unlimited, self.tire_deflection,
          self.predicted_suspension_stroke, self.predicted_body_velocity,
          self.predicted_tire_deflection, self.predicted_wheel_velocity) = self.core.diagnostics()
-        return True
 
     # -- FMU state ---------------------------------------------------------------------
-    def core_state(self) -> dict:
-        return {"core": None if self.core is None else self.core.state_dict()}
+    def snapshot_core(self) -> dict:
+        return {"core": None if self.core is None else self.core.snapshot()}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         core_state = state["core"]
         if core_state is None:
             self.core = None
             return
-        self._build_core(float(core_state["step_size"]))
-        self.core.load_state_dict(core_state)
+        self.build_core(float(core_state["step_size"]))
+        self.core.restore(core_state)

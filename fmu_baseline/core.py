@@ -24,6 +24,8 @@ import math
 
 import numpy as np
 
+from fmu_common.errors import DivergenceError, StepError
+
 from .laws import law_of
 from .model import linear_model
 from .parameters import BaselineParameters
@@ -37,12 +39,12 @@ STEP_SIZE_RELATIVE_TOLERANCE = 1e-9
 """A step size within this relative tolerance of the fixed one is accepted."""
 
 
-class BaselineStepError(ValueError):
+class BaselineStepError(StepError):
     """A step with another step size than the first, or non-finite measurements; the state
     is left untouched."""
 
 
-class BaselineDivergenceError(ArithmeticError):
+class BaselineDivergenceError(DivergenceError):
     """A step gave a non-finite force (the closed loop diverged); the state is unchanged."""
 
 
@@ -129,7 +131,7 @@ class BaselineCore:
         return (self.U, self.U_unlimited, self.tire_deflection, *self.x_used.tolist())
 
     # -- state ---------------------------------------------------------------------------
-    def state_dict(self) -> dict:
+    def snapshot(self) -> dict:
         """Everything needed to continue identically (JSON-friendly values)."""
         return {"step": self.step_count, "step_size": self.step_size, "U": self.U,
                 "U_unlimited": self.U_unlimited, "x_used": self.x_used.tolist(),
@@ -137,8 +139,8 @@ class BaselineCore:
                 "window": (self.predictor.window.tolist() if self.predictor is not None
                            else None)}
 
-    def load_state_dict(self, state: dict) -> None:
-        """Restore what :meth:`state_dict` returned (for the same parameters and step)."""
+    def restore(self, state: dict) -> None:
+        """Restore what :meth:`snapshot` returned (for the same parameters and step)."""
         if not math.isclose(float(state["step_size"]), self.step_size,
                             rel_tol=STEP_SIZE_RELATIVE_TOLERANCE):
             raise ValueError(f"The saved state is for the step {state['step_size']!r} s; this "

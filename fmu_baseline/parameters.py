@@ -26,6 +26,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from fmu_common.errors import ParameterError
+
 __all__ = ["BaselineConfigurationError", "BaselineParameters", "GAIN_NAMES", "LAWS", "STATE_NAMES"]
 
 LAWS = ("skyhook", "groundhook", "hybrid", "lqr")
@@ -49,15 +51,10 @@ DEFAULT_LQR_GAIN = (-12484.384136959454, -209.29891569613878, 3142.483327931853,
                     2101.1294868493633)
 
 
-class BaselineConfigurationError(ValueError):
+class BaselineConfigurationError(ParameterError):
     """One or more baseline parameters are out of range; ``problems`` lists them all."""
 
-    def __init__(self, problems: list[str]):
-        self.problems = list(problems)
-        count = len(self.problems)
-        header = (f"The baseline controller configuration has {count} "
-                  f"problem{'s' if count != 1 else ''}:")
-        super().__init__(" ".join([header, *self.problems]))
+    subject = "The baseline controller configuration"
 
 
 @dataclass(frozen=True)

@@ -21,17 +21,26 @@ sample it needs is :math:`u_k`), so that a receiver can follow the straight line
 between the delayed samples instead of holding one over the step; for
 :math:`d < h` the end value is not known yet and the slope is 0 (a hold).
 
+A user that reads the delayed value at another moment than it appends (the controller's
+compensator (14) reads :math:`U(t_k - \tau)` at the start of its step and appends
+:math:`U_{k+1}` at the end) calls :meth:`DelayLine.append` and :meth:`DelayLine.delayed`,
+which give bitwise what :meth:`DelayLine.push` returns.
+
 The one home of the delay arithmetic: :func:`split_delay` (whole steps and fraction,
 with the tolerance for a whole number of steps) serves :class:`DelayLine`, used by the
-co-simulation master (:class:`cosim.engine.delay.DelayBuffer`) and by the ``InputDelay``
-FMU (:mod:`fmu_delay`), so both realise the same delay bit for bit, and the controller's
-output history of its delay compensator (:class:`fmu_controller.delay.OutputHistory`).
+co-simulation master (:class:`cosim.engine.delay.DelayBuffer`), by the ``InputDelay``
+FMU (:mod:`fmu_delay`), so both realise the same delay bit for bit, and by the
+controller's delay compensator (:class:`fmu_controller.core.AdaptiveSuspensionController`).
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import operator
 from collections import deque
+
+from fmu_common.errors import ParameterError
 
 __all__ = ["DelayLine", "DelayConfigurationError", "WHOLE_STEP_RTOL", "split_delay"]
 
@@ -39,8 +48,8 @@ __all__ = ["DelayLine", "DelayConfigurationError", "WHOLE_STEP_RTOL", "split_del
 WHOLE_STEP_RTOL = 1e-9
 
 
-class DelayConfigurationError(ValueError):
-    """An unrealisable delay or step; the message says which and why."""
+class DelayConfigurationError(ParameterError):
+    """An unrealisable delay or step; the message says which and why (``problems``)."""
 
 
 def split_delay(delay: float, step: float) -> tuple[int, float]:
@@ -77,29 +86,48 @@ class DelayLine:
     ----------
     delay : float
         :math:`d \\ge 0` [s].
-    step : float
-        :math:`h > 0` [s].
+    h : float
+        The step :math:`h > 0` [s].
     initial_value : float
         The history before the first sample.
     """
 
-    def __init__(self, delay: float, step: float, initial_value: float = 0.0):
-        self.whole_steps, self.fraction = split_delay(delay, step)
-        self.delay, self.step, self.initial_value = delay, step, float(initial_value)
-        self._size = self.whole_steps + 2
-        self._values = deque(maxlen=self._size)  # always this object (bound below)
+    def __init__(self, delay: float, h: float, initial_value: float = 0.0):
+        self.whole_steps, self.fraction = split_delay(delay, h)
+        self.delay, self.h, self.initial_value = delay, h, float(initial_value)
+        self.size = self.whole_steps + 2
+        """The number of samples held, :math:`n + 2`."""
+        self._values = deque(maxlen=self.size)  # always this object (bound below)
         self._append = self._values.append
+        # append is the deque's own bound method (a C call, no Python frame per step), and so
+        # is delayed for a whole number of steps.
+        self.append = self._append
+        if self.fraction == 0.0:
+            self.delayed = functools.partial(operator.getitem, self._values, 1)
         self.reset()
 
     def reset(self) -> None:
         """Forget all history (``initial_value`` before the first sample)."""
         self._values.clear()
-        self._values.extend([self.initial_value] * self._size)
+        self._values.extend([self.initial_value] * self.size)
 
     @property
     def ramps(self) -> bool:
         """True when :meth:`push_ramp` knows the slope over the coming step (d >= h)."""
         return self.whole_steps >= 1
+
+    def append(self, value: float) -> None:
+        """Append :math:`u_k` without reading (bound to the deque's ``append`` per instance)."""
+        self._append(value)
+
+    def delayed(self) -> float:
+        """:math:`u(t_k - d)` for the newest sample :math:`u_k`: what :meth:`push` of it
+        returned, bitwise."""
+        values = self._values
+        f = self.fraction
+        if f == 0.0:
+            return values[1]
+        return (1.0 - f) * values[1] + f * values[0]
 
     def push(self, value: float) -> float:
         """Append :math:`u_k` and return the delayed value :math:`u(t_k - d)`."""
@@ -118,20 +146,21 @@ class DelayLine:
         self._append(value)
         f, a = self.fraction, values[1]  # u_{k-n}
         if f == 0.0:
-            return (a, (values[2] - a) / self.step) if self.whole_steps else (a, 0.0)
+            return (a, (values[2] - a) / self.h) if self.whole_steps else (a, 0.0)
         delayed = (1.0 - f) * a + f * values[0]
         if not self.whole_steps:
             return delayed, 0.0
-        return delayed, ((1.0 - f) * values[2] + f * a - delayed) / self.step
+        return delayed, ((1.0 - f) * values[2] + f * a - delayed) / self.h
 
-    def state(self) -> dict:
+    def snapshot(self) -> dict:
         """Everything needed to continue identically: the samples, oldest first."""
         return {"samples": list(self._values)}
 
-    def set_state(self, state: dict) -> None:
+    def restore(self, state: dict) -> None:
+        """Continue from what :meth:`snapshot` returned (for a line of the same size)."""
         samples = [float(v) for v in state["samples"]]
-        if len(samples) != self._size:
+        if len(samples) != self.size:
             raise ValueError(f"The saved delay line holds {len(samples)} samples; this one "
-                             f"needs {self._size}.")
+                             f"needs {self.size}.")
         self._values.clear()
         self._values.extend(samples)

@@ -106,7 +106,7 @@ class TableSlave(Fmi2Slave):
 
     Subclasses implement :meth:`initialize` (build the core from the
     parameters, called on exit from initialisation mode), :meth:`step`, and
-    :meth:`core_state` / :meth:`load_core_state` for the FMU state.
+    :meth:`snapshot_core` / :meth:`restore_core` for the FMU state.
 
     A failed initialisation (bad parameters) is logged with Error status and
     every later ``doStep`` returns ``fmi2Discard`` with the reason; a master
@@ -237,7 +237,7 @@ class TableSlave(Fmi2Slave):
             "phase": self._phase,
             "start_time": self._start_time,
             "expected_time": self._expected_time,
-            "core": self.core_state() if self._phase in ("stepping", "terminated") else None,
+            "core": self.snapshot_core() if self._phase in ("stepping", "terminated") else None,
         }
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -248,7 +248,7 @@ class TableSlave(Fmi2Slave):
         self._expected_time = state["expected_time"]
         if state["core"] is not None:
             self.initialize_core_only()
-            self.load_core_state(state["core"])
+            self.restore_core(state["core"])
 
     # -- to implement ------------------------------------------------------------
     def initialize(self) -> None:
@@ -263,12 +263,12 @@ class TableSlave(Fmi2Slave):
         """Advance the core over one communication step; return False to discard."""
         raise NotImplementedError
 
-    def core_state(self) -> dict[str, Any]:
+    def snapshot_core(self) -> dict[str, Any]:
         """Every internal quantity of the core, as JSON-serialisable values."""
         raise NotImplementedError
 
-    def load_core_state(self, state: dict[str, Any]) -> None:
-        """Restore what :meth:`core_state` returned."""
+    def restore_core(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`snapshot_core` returned."""
         raise NotImplementedError
 
     # -- fast value access ---------------------------------------------------------

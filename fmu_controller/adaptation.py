@@ -356,10 +356,10 @@ class FiniteTimeEstimator:
         return self.lambda_min_H
 
     # --- state ----------------------------------------------------------------------------
-    def state_dict(self) -> dict:
+    def snapshot(self) -> dict:
         """Copies of H, G, the corner q of the augmented matrix, W_hat, O and held scalars
         (the true values), and the scaled representation they come from (``B``, ``scale``,
-        ``O_B``, ``O_scale``), which :meth:`load_state_dict` restores exactly, so that a
+        ``O_B``, ``O_scale``), which :meth:`restore` restores exactly, so that a
         restored run continues bitwise like this one. Taking a state changes nothing."""
         n, scale = self.n_rules, self._scale
         return {"H": self._B_H * scale, "G": self._B_G * scale,
@@ -370,8 +370,8 @@ class FiniteTimeEstimator:
                 "O_scale": self._O_scale, "W_hat_increments": self._increments.copy(),
                 "W_hat_updates": self._updates}
 
-    def load_state_dict(self, state: dict) -> None:
-        """Restore a state saved by :meth:`state_dict` (shapes must match). Without the
+    def restore(self, state: dict) -> None:
+        """Restore a state saved by :meth:`snapshot` (shapes must match). Without the
         scaled representation (a state written by hand) the true values are loaded."""
         n = self.n_rules
         arrays = {}

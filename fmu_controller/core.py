@@ -50,10 +50,11 @@ import operator
 
 import numpy as np
 
+from fmu_common.delay_line import DelayLine
+
 from .adaptation import AB2_NEW as _AB2_NEW
 from .adaptation import AB2_OLD as _AB2_OLD
 from .adaptation import FiniteTimeEstimator
-from .delay import OutputHistory
 from .errors import ControllerConfigurationError, ControllerDivergenceError, ControllerStepError
 from .filters import lowpass_coefficients
 from .fls import FuzzyBasis
@@ -138,10 +139,10 @@ class AdaptiveSuspensionController:
         self._basis = FuzzyBasis(params.fls_centres, params.fls_width,
                                  params.fls_input_scaling)
         self._estimator = FiniteTimeEstimator.from_parameters(params, self.step_size)
-        self._history = OutputHistory(params.tau_nominal, self.step_size)
+        self._history = DelayLine(params.tau_nominal, self.step_size, initial_value=0.0)
         # Bound methods and views used by every step (no attribute lookups there).
         self._evaluate, self._delayed = self._basis.evaluate, self._history.delayed
-        self._push = self._history.push
+        self._push = self._history.append
         self._accumulate, self._update = self._estimator.accumulate, self._estimator.update
         self._accumulate_midpoint = self._estimator.accumulate_midpoint
         self._refresh_lambda_min = self._estimator.refresh_lambda_min
@@ -343,7 +344,7 @@ class AdaptiveSuspensionController:
         self._estimator.reset()
         self._history.reset()
 
-    def state_dict(self) -> dict:
+    def snapshot(self) -> dict:
         """Every internal quantity, as copies (numpy arrays, floats, ints, a bool).
 
         Keys: ``step``, ``step_size``, ``n_rules``, the scalars ``U, r_f, Ntilde_f, S_f,
@@ -358,12 +359,14 @@ class AdaptiveSuspensionController:
         state["saturated"] = bool(self._saturated)
         state["Phi_f"] = self.Phi_f.copy()
         state["Phi"] = self.Phi.copy()
-        state.update(self._estimator.state_dict())
-        state["U_history"], state["U_history_head"] = self._history.state()
+        state.update(self._estimator.snapshot())
+        # The samples oldest first, and the index of the newest (the ring buffer convention).
+        state["U_history"] = np.array(self._history.snapshot()["samples"], dtype=float)
+        state["U_history_head"] = self._history.size - 1
         return state
 
-    def load_state_dict(self, state: dict) -> None:
-        """Restore a state from :meth:`state_dict`; continuing is then bitwise identical.
+    def restore(self, state: dict) -> None:
+        """Restore a state from :meth:`snapshot`; continuing is then bitwise identical.
 
         Raises
         ------
@@ -381,11 +384,25 @@ class AdaptiveSuspensionController:
             if np.shape(state[key]) != (self.n_rules,):
                 raise ValueError(f"The saved {key} has shape {np.shape(state[key])}; this "
                                  f"controller needs ({self.n_rules},).")
-        self._estimator.load_state_dict(state)
-        self._history.load_state(state["U_history"], state["U_history_head"])
+        self._estimator.restore(state)
+        self._restore_history(state["U_history"], state["U_history_head"])
         self._k = int(state["step"])  # Phi and Phi_f go into the rows of step k - 1
         np.copyto(self.Phi_f, np.asarray(state["Phi_f"], dtype=float))
         np.copyto(self.Phi, np.asarray(state["Phi"], dtype=float))
         for name in _SCALAR_STATE:
             setattr(self, "_" + name, float(state[name]))
         self._saturated = bool(state["saturated"])
+
+    def _restore_history(self, values, head) -> None:
+        """Restore the U history from a ring buffer: ``values[head]`` is the newest sample,
+        the ones before it, cyclically, are older."""
+        values = np.asarray(values, dtype=float)
+        size = self._history.size
+        if values.shape != (size,):
+            raise ValueError(f"The saved U history has shape {values.shape}; this "
+                             f"controller needs ({size},).")
+        if not 0 <= int(head) < size:
+            raise ValueError(f"The saved history index {head!r} is outside 0..{size - 1}.")
+        newest = int(head) + 1
+        self._history.restore({"samples": [*values[newest:].tolist(),
+                                            *values[:newest].tolist()]})

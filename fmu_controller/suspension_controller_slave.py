@@ -21,14 +21,12 @@ the instant the delayed force is applied.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from fmu_common.slave import TableSlave, Variable
+from fmu_common.core_slave import CoreSlave, force_limit
+from fmu_common.slave import Variable
 from fmu_controller.core import AdaptiveSuspensionController
-from fmu_controller.errors import (ControllerConfigurationError, ControllerDivergenceError,
-                                   ControllerStepError)
+from fmu_controller.errors import ControllerConfigurationError
 from fmu_controller.parameters import ControllerParameters
 
 _D = ControllerParameters()
@@ -139,13 +137,17 @@ def _floats(name: str, text: str) -> tuple[float, ...]:
     return values
 
 
-class SuspensionController(TableSlave):
+class SuspensionController(CoreSlave):
     """Adaptive finite-time fuzzy active-suspension controller with input-delay compensation."""
 
     description = ("Adaptive finite-time fuzzy active-suspension controller with predictor-style "
                    "input-delay compensation (eqs. 12-32 of the paper)")
 
     VARIABLES = _PARAMETERS + _INPUTS + _OUTPUTS
+    STEP_INPUTS = tuple(v.name for v in _INPUTS)  # x1, x2, dx2/dt: the core's order
+    HELD = "the last force command is held"
+    FIXED_STEP = ("The controller's filters are discretised for the step of its first doStep "
+                  "(canHandleVariableCommunicationStepSize = false).")
 
     def __init__(self, **kwargs):
         self._weights = np.zeros(N_WEIGHT_OUTPUTS)
@@ -175,9 +177,8 @@ class SuspensionController(TableSlave):
         if not (isinstance(self.coupling_delay_steps, int) and self.coupling_delay_steps >= 0):
             problems.append(f"Parameter coupling_delay_steps = {self.coupling_delay_steps!r} is "
                             f"out of range: it must be an integer >= 0.")
-        if not (self.U_max >= 0):
-            problems.append(f"Parameter U_max = {self.U_max!r} is out of range: the force limit "
-                            f"must be >= 0 N (0 switches it off).")
+        U_max, limit_problems = force_limit(self.U_max)
+        problems += limit_problems
         params = ControllerParameters(
             K=self.K, Lambda=self.Lambda, k_s=self.k_s, kappa=self.kappa, ell=self.ell,
             Gamma=self.Gamma, L=self.L, m_s_nominal=self.m_s_nominal,
@@ -185,7 +186,7 @@ class SuspensionController(TableSlave):
             delay_compensation=bool(self.delay_compensation), nu=self.nu, sigma_m=self.sigma_m,
             fls_inputs=inputs, fls_centres=centres, fls_width=self.fls_width,
             fls_input_scaling=scaling, W_hat_initial=self.W_hat_initial, W_max=self.W_max,
-            O_epsilon=self.O_epsilon, U_max=self.U_max if self.U_max > 0 else math.inf,
+            O_epsilon=self.O_epsilon, U_max=U_max,
             pe_check_interval=self.pe_check_interval, filter_hold=str(self.filter_hold),
             integrator=str(self.integrator))
         problems += params.validate()
@@ -207,7 +208,7 @@ class SuspensionController(TableSlave):
     def initialize_core_only(self) -> None:
         self.params = self.controller_parameters()
 
-    def _build_core(self, step_size: float) -> None:
+    def build_core(self, step_size: float) -> None:
         compensator_delay = self.params.tau_nominal + self.coupling_delay_steps * step_size
         self.core = AdaptiveSuspensionController(
             self.params.replace(tau_nominal=compensator_delay), step_size=step_size,
@@ -215,44 +216,29 @@ class SuspensionController(TableSlave):
         m = min(N_WEIGHT_OUTPUTS, self.core.n_rules)
         self._weights_shown, self._weights_of_core = self._weights[:m], self.core.W_hat[:m]
 
-    def step(self, current_time: float, step_size: float) -> bool:
-        x = (self.body_displacement, self.body_velocity, self.body_acceleration)
-        if not math.isfinite(x[0] + x[1] + x[2]):  # NaN or inf in any of them
-            self.log_error(f"{self.instance_name}: non-finite sensor input (body_displacement, "
-                           f"body_velocity, body_acceleration) = {x!r} at t = {current_time!r} s; "
-                           f"the step is discarded and the last force command is held.")
-            return False
-        if self.core is None:
-            self._build_core(step_size)
-        core = self.core
-        try:
-            core.step(*x, step_size)
-        except ControllerStepError as exc:  # another step size than the first: fmi2Fatal
-            self.refuse(f"{exc} The controller's filters are discretised for the step of its "
-                        f"first doStep (canHandleVariableCommunicationStepSize = false).")
-        except ControllerDivergenceError as exc:  # numerical trouble: fmi2Discard
-            self.log_error(f"{self.instance_name}: {exc} The step is discarded and the last "
-                           f"force command is held.")
-            return False
+    def advance_core(self, inputs: tuple, step_size: float) -> None:
+        self.core.step(*inputs, step_size)
+
+    def copy_outputs(self) -> None:
         (self.actuator_force, self.actuator_force_rate, self.S, self.r, self.e_u,
-         self.regression_target, self.W_norm, self.O_norm, self.lambda_min_H) = core.diagnostics()
+         self.regression_target, self.W_norm, self.O_norm, self.lambda_min_H) = \
+            self.core.diagnostics()
         np.copyto(self._weights_shown, self._weights_of_core)  # held if a later step fails
-        return True
 
     # -- FMU state ---------------------------------------------------------------------
-    def core_state(self) -> dict:
+    def snapshot_core(self) -> dict:
         if self.core is None:
             return {"core": None}
         state = {k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                 for k, v in self.core.state_dict().items()}
+                 for k, v in self.core.snapshot().items()}
         return {"core": state, "weights": self._weights.tolist()}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         self._weights[:] = state.get("weights", self._weights)
         core_state = state["core"]
         if core_state is None:
             self.core = None
             return
-        self._build_core(float(core_state["step_size"]))
-        self.core.load_state_dict({k: (np.asarray(v, float) if isinstance(v, list) else v)
+        self.build_core(float(core_state["step_size"]))
+        self.core.restore({k: (np.asarray(v, float) if isinstance(v, list) else v)
                                    for k, v in core_state.items()})

@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import math
 
+from fmu_common.core_slave import CoreSlave
 from fmu_common.delay_line import DelayConfigurationError, DelayLine
-from fmu_common.slave import TableSlave, Variable
+from fmu_common.errors import StepError
+from fmu_common.slave import Variable
 from fmu_delay.compensation import compensated_delay
 
 # The interface as a table (fmu_common.slave.Variable), one variable an entry: data, whose
@@ -50,13 +52,17 @@ _OUTPUTS = (
 )
 
 
-class InputDelay(TableSlave):
+class InputDelay(CoreSlave):
     """Actuator input delay tau, compensated for the communication step of its output."""
 
     description = ("Input delay tau of the actuator force, compensated for the communication "
                    "step a Jacobi master adds at the FMU boundary")
 
     VARIABLES = _PARAMETERS + _INPUTS + _OUTPUTS
+    STEP_INPUTS = ("u",)
+    HELD = "the outputs are held"
+    FIXED_STEP = ("The delay line needs a fixed step "
+                  "(canHandleVariableCommunicationStepSize = false).")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -72,7 +78,7 @@ class InputDelay(TableSlave):
         self._check()
 
     def _check(self) -> None:
-        """Parameter ranges that do not need the step size (that check is in :meth:`_build`)."""
+        """Parameter ranges that do not need the step size (that check is in :meth:`build_core`)."""
         problems = []
         if not (math.isfinite(self.delay) and self.delay >= 0):
             problems.append(f"Parameter delay = {self.delay!r} is out of range: it must be a "
@@ -83,37 +89,29 @@ class InputDelay(TableSlave):
         if not math.isfinite(self.initial_output):
             problems.append(f"Parameter initial_output = {self.initial_output!r} must be finite.")
         if problems:
-            raise ValueError(" ".join(problems))
+            raise DelayConfigurationError(problems)
 
-    def _build(self, step_size: float) -> None:
+    def build_core(self, step_size: float) -> None:
         d = compensated_delay(float(self.delay), step_size, self.coupling_steps)
         self.core = DelayLine(d, step_size, float(self.initial_output))
 
-    def step(self, current_time: float, step_size: float) -> bool:
-        if not math.isfinite(self.u):
-            self.log_error(f"{self.instance_name}: non-finite input u = {self.u!r} at "
-                           f"t = {current_time!r} s; the step is discarded.")
-            return False
-        if self.core is None:
-            try:
-                self._build(step_size)
-            except DelayConfigurationError as exc:  # this step cannot be honoured: fmi2Fatal
-                self.refuse(str(exc))
-        elif abs(step_size - self.core.step) > 1e-9 * self.core.step:
-            self.refuse(f"doStep with step size {step_size!r} s after steps of "
-                        f"{self.core.step!r} s; the delay line needs a fixed step "
-                        f"(canHandleVariableCommunicationStepSize = false).")
-        self.u_delayed, self.u_delayed_rate = self.core.push_ramp(float(self.u))
-        return True
+    def advance_core(self, inputs: tuple, step_size: float) -> None:
+        h = self.core.h
+        if abs(step_size - h) > 1e-9 * h:
+            raise StepError(f"doStep with step size {step_size!r} s after steps of {h!r} s.")
+        self.u_delayed, self.u_delayed_rate = self.core.push_ramp(float(inputs[0]))
 
-    def core_state(self) -> dict:
+    def copy_outputs(self) -> None:
+        pass  # advance_core sets the two outputs
+
+    def snapshot_core(self) -> dict:
         if self.core is None:
             return {"line": None}
-        return {"line": self.core.state(), "step": self.core.step}
+        return {"line": self.core.snapshot(), "step": self.core.h}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         if state["line"] is None:
             self.core = None
             return
-        self._build(float(state["step"]))
-        self.core.set_state(state["line"])
+        self.build_core(float(state["step"]))
+        self.core.restore(state["line"])

@@ -57,6 +57,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmu_common.errors import ParameterError
+
 #: Standard gravity [m/s^2], used for the static tire load in (5).
 STANDARD_GRAVITY = 9.80665
 
@@ -64,8 +66,10 @@ STANDARD_GRAVITY = 9.80665
 N_STATES = 4
 
 
-class PlantConfigurationError(ValueError):
-    """A quarter-car parameter is outside its allowed range."""
+class PlantConfigurationError(ParameterError):
+    """One or more quarter-car parameters are out of range; ``problems`` lists them all."""
+
+    subject = "The quarter-car configuration"
 
 
 @dataclass(frozen=True)
@@ -121,7 +125,7 @@ class QuarterCarParameters:
         """Raise :class:`PlantConfigurationError` listing every problem; return self."""
         problems = self.validate()
         if problems:
-            raise PlantConfigurationError("Invalid quarter-car parameters: " + " ".join(problems))
+            raise PlantConfigurationError(problems)
         return self
 
     @property
@@ -201,6 +205,17 @@ class QuarterCar:
     @state.setter
     def state(self, x) -> None:
         self.x1, self.x2, self.x3, self.x4 = (float(v) for v in x)
+
+    def snapshot(self) -> dict:
+        """Everything needed to continue identically: the state and the inputs of the step."""
+        return {"x": [self.x1, self.x2, self.x3, self.x4],
+                "inputs": [self.force, self.force_rate, self.road_height, self.road_velocity]}
+
+    def restore(self, state: dict) -> None:
+        """Continue from what :meth:`snapshot` returned."""
+        self.x1, self.x2, self.x3, self.x4 = (float(v) for v in state["x"])
+        self.force, self.force_rate, self.road_height, self.road_velocity = (
+            float(v) for v in state["inputs"])
 
     def _rhs(self, x1, x2, x3, x4, z_r, force):
         p = self.params
@@ -292,15 +307,3 @@ class QuarterCar:
         tire_force = p.k_t * (x3 - self.road_height) + p.b_t * (x4 - self.road_velocity)
         return (x1, x2, body_acceleration, x3, x4, x1 - x3, tire_force,
                 abs(tire_force) / self._static_load)
-
-    def static_equilibrium(self, road_offset: float, force: float = 0.0) -> tuple[float, float]:
-        """Analytic static equilibrium ``(x1, x3)`` for a constant road offset and force.
-
-        At rest :math:`F_t = k_t (x_3 - z_r) = 0` (the force pair acts inside the
-        suspension), so :math:`x_3 = z_r`; the stroke ``s = x1 - x3`` solves
-        :math:`k_s s + k_{sn} s^3 = U` (a monotone cubic, one real root).
-        """
-        p = self.params
-        roots = np.roots([p.k_sn, 0.0, p.k_s, -force]) if p.k_sn > 0 else np.array([force / p.k_s])
-        stroke = float(np.real(roots[np.argmin(np.abs(np.imag(roots)))]))
-        return road_offset + stroke, road_offset

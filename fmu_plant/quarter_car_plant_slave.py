@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from fmu_common.slave import TableSlave, Variable
+from fmu_common.core_slave import CoreSlave
+from fmu_common.slave import Variable
 from fmu_plant.quarter_car import QuarterCar, QuarterCarParameters
 
 _DEFAULTS = QuarterCarParameters()
@@ -67,12 +68,13 @@ _OUTPUTS = (
 )
 
 
-class QuarterCarPlant(TableSlave):
+class QuarterCarPlant(CoreSlave):
     """Quarter-car active suspension of the paper, eq. (3) with the forces of (56)."""
 
     description = "Quarter-car active suspension with cubic spring (eq. 3 and 56 of the paper)"
 
     VARIABLES = _PARAMETERS + _INPUTS + _OUTPUTS
+    STEP_INPUTS = tuple(v.name for v in _INPUTS)  # force, its rate, road height, its slope
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -80,8 +82,13 @@ class QuarterCarPlant(TableSlave):
 
     def initialize(self) -> None:
         self.initialize_core_only()
-        self._copy_inputs()
-        self._copy_outputs()
+        inputs = self._read_step_inputs(self)
+        if all(map(math.isfinite, inputs)):
+            self._set_core_inputs(inputs)
+        else:
+            self.log_error(f"{self.instance_name}: non-finite input {self._show(inputs)} at "
+                           f"initialisation; the plant starts with zero inputs.")
+        self.copy_outputs()
 
     def initialize_core_only(self) -> None:
         names = {f.name for f in dataclasses.fields(QuarterCarParameters)}
@@ -89,37 +96,22 @@ class QuarterCarPlant(TableSlave):
                                          if k in names})
         self.core = QuarterCar(params)
 
-    def core_state(self) -> dict:
-        c = self.core
-        return {"x": [c.x1, c.x2, c.x3, c.x4],
-                "inputs": [c.force, c.force_rate, c.road_height, c.road_velocity]}
+    def snapshot_core(self) -> dict:
+        return self.core.snapshot()
 
-    def load_core_state(self, state: dict) -> None:
-        c = self.core
-        c.x1, c.x2, c.x3, c.x4 = state["x"]
-        c.force, c.force_rate, c.road_height, c.road_velocity = state["inputs"]
+    def restore_core(self, state: dict) -> None:
+        self.core.restore(state)
 
-    def _copy_inputs(self) -> bool:
-        values = (self.actuator_force, self.actuator_force_rate, self.road_height,
-                  self.road_velocity)
-        if not math.isfinite(values[0] + values[1] + values[2] + values[3]):  # NaN or inf
-            self.log_error(f"{self.instance_name}: non-finite input (actuator_force, "
-                           f"actuator_force_rate, road_height, road_velocity) = {values!r}; "
-                           f"the step is discarded.")
-            return False
+    def _set_core_inputs(self, inputs: tuple) -> None:
         core = self.core
-        core.force, core.force_rate, core.road_height, core.road_velocity = values
-        return True
+        core.force, core.force_rate, core.road_height, core.road_velocity = inputs
 
-    def _copy_outputs(self) -> None:
+    def advance_core(self, inputs: tuple, step_size: float) -> None:
+        self._set_core_inputs(inputs)
+        self.core.advance(step_size)
+
+    def copy_outputs(self) -> None:
         # In the order of fmu_plant.quarter_car.OUTPUT_NAMES, which is that of _OUTPUTS (tested).
         (self.body_displacement, self.body_velocity, self.body_acceleration,
          self.wheel_displacement, self.wheel_velocity, self.suspension_stroke,
          self.tire_force, self.tire_load_ratio) = self.core.output_values()
-
-    def step(self, current_time: float, step_size: float) -> bool:
-        if not self._copy_inputs():
-            return False
-        self.core.advance(step_size)
-        self._copy_outputs()
-        return True

@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import dataclasses
 
-from fmu_common.slave import TableSlave, Variable
+from fmu_common.core_slave import CoreSlave
+from fmu_common.errors import StepError
+from fmu_common.slave import Variable
 from fmu_road.road_profile import ROADS, RoadPlayerParameters, RoadProfile
 
 _D = RoadPlayerParameters()
@@ -52,13 +54,15 @@ _OUTPUTS = (
 )
 
 
-class RoadPlayer(TableSlave):
+class RoadPlayer(CoreSlave):
     """Road height and slope for the quarter-car plant, as the project's master computes them."""
 
     description = ("Road player: road height and slope over the coming communication step "
                    "(flat road, the Sun-Gao-Kaynak bump, or a sampled table)")
 
     VARIABLES = _PARAMETERS + _OUTPUTS
+    FIXED_STEP = ("The road player needs a fixed step "
+                  "(canHandleVariableCommunicationStepSize = false).")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -75,20 +79,19 @@ class RoadPlayer(TableSlave):
     def initialize(self) -> None:
         self.initialize_core_only()
         self._k = 0
-        self._copy_outputs()
+        self.copy_outputs()
 
     def initialize_core_only(self) -> None:
         self.core = RoadProfile(self._parameters(), self._start_time, self.resources)
 
-    def _copy_outputs(self) -> None:
+    def copy_outputs(self) -> None:
         self.road_height, self.road_velocity = self.core.sample(self._k)
 
-    def step(self, current_time: float, step_size: float) -> bool:
+    def advance_core(self, inputs: tuple, step_size: float) -> None:
         if not self.core.accepts_step(step_size):
             if self._k:
-                self.refuse(f"doStep with step size {step_size!r} s after steps of "
-                            f"{self.core.params.step_size!r} s; the road player needs a fixed "
-                            f"step (canHandleVariableCommunicationStepSize = false).")
+                raise StepError(f"doStep with step size {step_size!r} s after steps of "
+                                f"{self.core.params.step_size!r} s.")
             self.log_warning(f"{self.instance_name}: the first doStep has step size "
                              f"{step_size!r} s, the parameter step_size is "
                              f"{self.core.params.step_size!r} s; the road is sampled at steps of "
@@ -97,18 +100,16 @@ class RoadPlayer(TableSlave):
                              f"this.")
             self._adopt_step(step_size)
         self._k += 1
-        self._copy_outputs()
-        return True
 
     def _adopt_step(self, step_size: float) -> None:
         """Sample the road at the communication step the master actually uses."""
         self.core = RoadProfile(dataclasses.replace(self.core.params, step_size=step_size),
                                 self._start_time, self.resources)
 
-    def core_state(self) -> dict:
+    def snapshot_core(self) -> dict:
         return {"k": self._k, "step_size": self.core.params.step_size}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         self._k = int(state["k"])
         if state.get("step_size", self.core.params.step_size) != self.core.params.step_size:
             self._adopt_step(float(state["step_size"]))

@@ -37,6 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
+from fmu_common.errors import ParameterError
+
 __all__ = ["ROADS", "RoadPlayerParameters", "RoadProfile", "RoadConfigurationError",
            "bump_height", "read_time_table"]
 
@@ -60,12 +62,8 @@ def bump_height(t, amplitude: float, length: float, speed: float) -> np.ndarray:
     return np.where(inside, z, 0.0)
 
 
-class RoadConfigurationError(ValueError):
+class RoadConfigurationError(ParameterError):
     """Invalid road parameters; ``problems`` lists every one of them."""
-
-    def __init__(self, problems: list[str]):
-        super().__init__(" ".join(problems))
-        self.problems = list(problems)
 
 
 @dataclass(frozen=True)

@@ -28,29 +28,29 @@ def _drive(core, k0, n):
 def test_a_restored_state_continues_bitwise(params):
     core = BaselineCore(params, H)
     _drive(core, 0, 57)
-    saved = json.loads(json.dumps(core.state_dict()))  # what the FMU state holds
+    saved = json.loads(json.dumps(core.snapshot()))  # what the FMU state holds
     first = _drive(core, 57, 80)
     other = BaselineCore(params, H)
-    other.load_state_dict(saved)
+    other.restore(saved)
     assert _drive(other, 57, 80) == first
     assert other.time == pytest.approx(137 * H)
 
 
 def test_a_state_of_another_predictor_is_refused():
-    saved = BaselineCore(BaselineParameters(tau_nominal=0.02), H).state_dict()
+    saved = BaselineCore(BaselineParameters(tau_nominal=0.02), H).snapshot()
     with pytest.raises(ValueError, match="command window"):
-        BaselineCore(BaselineParameters(), H).load_state_dict(saved)
+        BaselineCore(BaselineParameters(), H).restore(saved)
 
 
 def test_another_step_size_and_non_finite_input_are_refused_untouched():
     core = BaselineCore(BaselineParameters(), H)
     _drive(core, 0, 5)
-    before = core.state_dict()
+    before = core.snapshot()
     with pytest.raises(BaselineStepError, match="differs from the controller's fixed step"):
         core.step(0.0, 0.0, 0.0, 0.0, 0.0, step_size=2e-3)
     with pytest.raises(BaselineStepError, match="Non-finite measurement"):
         core.step(0.0, math.nan, 0.0, 0.0, 0.0)
-    assert core.state_dict() == before
+    assert core.snapshot() == before
     core.step(0.0, 0.0, 0.0, 0.0, 0.0, step_size=0.0009999999999994458)  # a master's 1 ms
 
 

@@ -44,27 +44,27 @@ def assert_bitwise_equal(a, b):
     ControllerParameters(fls_width=0.05, tau_nominal=0.0125, U_max=200.0, law="emod",
                          pe_check_interval=0.007),
 ])
-def test_state_dict_round_trip_is_bitwise(params):
+def test_snapshot_round_trip_is_bitwise(params):
     ctrl = AdaptiveSuspensionController(params, H)
     run(ctrl, 0, 537)
-    state = ctrl.state_dict()
+    state = ctrl.snapshot()
     for value in state.values():
         assert isinstance(value, np.ndarray | float | int | bool)
     first = run(ctrl, 537, 400)
-    ctrl.load_state_dict(state)
+    ctrl.restore(state)
     assert ctrl.step_count == 537
     second = run(ctrl, 537, 400)
     assert_bitwise_equal(first, second)
     # into a fresh instance, too
     other = AdaptiveSuspensionController(params, H)
-    other.load_state_dict(state)
+    other.restore(state)
     assert_bitwise_equal(first, run(other, 537, 400))
 
 
-def test_state_dict_contains_every_internal_quantity():
+def test_snapshot_contains_every_internal_quantity():
     ctrl = AdaptiveSuspensionController(ControllerParameters(), H)
     run(ctrl, 0, 10)
-    state = ctrl.state_dict()
+    state = ctrl.snapshot()
     expected = {"step", "step_size", "n_rules", "U", "r_f", "Ntilde_f", "S_f", "Udot_f", "e1",
                 "S", "Sdot", "e_u", "U_tau", "r", "Ntilde", "V", "Udot", "Udot_applied",
                 "saturated", "Phi_f", "Phi", "H", "G", "V_energy", "W_hat", "O", "O_norm",
@@ -86,21 +86,21 @@ def test_taking_the_state_changes_nothing():
         x = (0.02 * math.sin(0.05 * k), 0.1 * math.cos(0.05 * k), math.sin(0.3 * k))
         plain.step(*x, H)
         observed.step(*x, H)
-        state = observed.state_dict()
+        state = observed.snapshot()
         assert observed.U == plain.U, k
     np.testing.assert_array_equal(observed.estimator.H, plain.estimator.H)
     np.testing.assert_array_equal(state["H"], plain.estimator.H)
     assert state["scale"] < 1.0  # the scaled representation is in use
 
 
-def test_load_state_dict_rejects_foreign_states():
+def test_restore_rejects_foreign_states():
     ctrl = AdaptiveSuspensionController(ControllerParameters(), H)
     with pytest.raises(ValueError, match="step size"):
-        ctrl.load_state_dict(AdaptiveSuspensionController(ControllerParameters(),
-                                                          2e-3).state_dict())
+        ctrl.restore(AdaptiveSuspensionController(ControllerParameters(),
+                                                          2e-3).snapshot())
     small = ControllerParameters(fls_centres=((-1, 1),) * 3)
     with pytest.raises(ValueError, match="rules"):
-        ctrl.load_state_dict(AdaptiveSuspensionController(small, H).state_dict())
+        ctrl.restore(AdaptiveSuspensionController(small, H).snapshot())
 
 
 def test_reset_equals_a_fresh_instance():
@@ -110,8 +110,8 @@ def test_reset_equals_a_fresh_instance():
     ctrl.reset()
     assert ctrl.step_count == 0 and ctrl.time == 0.0 and ctrl.U == 0.0
     fresh = AdaptiveSuspensionController(params, H)
-    for key, value in fresh.state_dict().items():
-        np.testing.assert_array_equal(ctrl.state_dict()[key], value, err_msg=key)
+    for key, value in fresh.snapshot().items():
+        np.testing.assert_array_equal(ctrl.snapshot()[key], value, err_msg=key)
     assert_bitwise_equal(run(ctrl, 0, 200), run(fresh, 0, 200))
 
 
@@ -166,13 +166,13 @@ def test_output_is_the_integral_of_24(integrator):
 def test_step_size_must_match_and_measurements_must_be_finite():
     ctrl = AdaptiveSuspensionController(ControllerParameters(), H)
     ctrl.step(0.0, 0.0, 0.0, step_size=0.0009999999999994458)  # fmpy's 1 ms: accepted
-    before = ctrl.state_dict()
+    before = ctrl.snapshot()
     with pytest.raises(ValueError, match="differs from the fixed step size"):
         ctrl.step(0.0, 0.0, 0.0, step_size=2e-3)
     for bad in (math.nan, math.inf, -math.inf):
         with pytest.raises(ControllerStepError, match="finite"):
             ctrl.step(0.01, bad, 0.0)
-    after = ctrl.state_dict()
+    after = ctrl.snapshot()
     for key in before:
         np.testing.assert_array_equal(after[key], before[key], err_msg=key)
 

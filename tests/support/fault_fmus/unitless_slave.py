@@ -17,8 +17,8 @@ class UnitlessSlave(TableSlave):
         self.y = 2.0 * self.u
         return True
 
-    def core_state(self) -> dict:
+    def snapshot_core(self) -> dict:
         return {}
 
-    def load_core_state(self, state: dict) -> None:
+    def restore_core(self, state: dict) -> None:
         pass
