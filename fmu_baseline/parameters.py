@@ -27,6 +27,7 @@ import numbers
 from dataclasses import dataclass
 
 from fmu_common.errors import ParameterError
+from fmu_common.quarter_car_constants import B_S, B_T, K_S, K_T, M_S, M_U
 
 __all__ = ["BaselineConfigurationError", "BaselineParameters", "GAIN_NAMES", "LAWS", "STATE_NAMES"]
 
@@ -42,11 +43,11 @@ GAIN_NAMES = ("k_stroke", "k_body_velocity", "k_tire_deflection", "k_wheel_veloc
 #: Damping ratio of the default sky-hook and ground-hook gains.
 TARGET_DAMPING_RATIO = 1.0 / math.sqrt(2.0)
 
-#: The paper's quarter car (section IV): the nominal model of the predictor and the LQR.
-M_S, M_U, B_S, K_S, K_T, B_T = 600.0, 60.0, 2500.0, 18000.0, 200000.0, 1000.0
+# The paper's quarter car (section IV, fmu_common.quarter_car_constants) is the nominal
+# model of the predictor and the LQR.
 
 #: The LQR gain [N/m, N.s/m, N/m, N.s/m] of U = -K xi for the nominal model and the default
-#: weights of cosim.engine.lqr (control.lqr; tests/fmu_baseline/test_baseline_lqr.py).
+#: weights of cosim.engine.lqr (control.lqr; tests/engine/test_lqr_design.py).
 DEFAULT_LQR_GAIN = (-12484.384136959454, -209.29891569613878, 3142.483327931853,
                     2101.1294868493633)
 

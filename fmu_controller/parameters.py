@@ -20,6 +20,8 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from fmu_common.quarter_car_constants import M_S
+
 from .errors import ControllerConfigurationError
 
 __all__ = ["ControllerParameters", "ADAPTIVE_LAWS", "FLS_INPUT_SIGNALS", "FILTER_HOLDS",
@@ -67,7 +69,7 @@ class ControllerParameters:
     L: float = 0.01
     """Gain of the finite-time leakage M (32) [-]; finite, >= 0 (0 gives the plain gradient
     law)."""
-    m_s_nominal: float = 600.0
+    m_s_nominal: float = M_S
     """Nominal sprung mass used in (14) and (24) [kg]; finite, > 0."""
     tau_nominal: float = 0.04
     """Nominal input delay of the compensator (14) [s]; finite, >= 0. It must be the delay

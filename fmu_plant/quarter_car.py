@@ -58,6 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fmu_common.errors import ParameterError
+from fmu_common.quarter_car_constants import B_S, B_T, K_S, K_SN, K_T, M_S, M_U
 
 #: Standard gravity [m/s^2], used for the static tire load in (5).
 STANDARD_GRAVITY = 9.80665
@@ -76,22 +77,23 @@ class PlantConfigurationError(ParameterError):
 class QuarterCarParameters:
     """Physical constants and initial condition of the quarter car.
 
-    Defaults are the paper's section IV values (taken there from its [5]).
+    Defaults are the paper's section IV values (taken there from its [5]), from
+    :mod:`fmu_common.quarter_car_constants`.
     """
 
-    m_s: float = 600.0
+    m_s: float = M_S
     """Sprung (body) mass [kg], > 0."""
-    m_u: float = 60.0
+    m_u: float = M_U
     """Unsprung (wheel) mass [kg], > 0."""
-    b_s: float = 2500.0
+    b_s: float = B_S
     """Suspension damping coefficient [N.s/m], >= 0."""
-    k_s: float = 18000.0
+    k_s: float = K_S
     """Linear suspension spring stiffness [N/m], > 0."""
-    k_sn: float = 1000.0
+    k_sn: float = K_SN
     """Cubic suspension spring coefficient [N/m^3], >= 0 (the paper prints N/m)."""
-    k_t: float = 200000.0
+    k_t: float = K_T
     """Tire stiffness [N/m], > 0."""
-    b_t: float = 1000.0
+    b_t: float = B_T
     """Tire damping coefficient [N.s/m], >= 0 (the paper prints N/m)."""
     x1_0: float = 0.06
     """Initial body displacement x1(0) [m]."""
