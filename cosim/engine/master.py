@@ -146,8 +146,7 @@ def _local(name: str) -> str:
 
 def run(plant_fmu: str | Path, experiment: Experiment, *,
         controller: ControllerFMU | ForceCommand | None = None,
-        plant_parameters: dict | None = None, csv_path: str | Path | None = None,
-        keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
+        plant_parameters: dict | None = None, keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
         block_rows: int = BLOCK_ROWS, force_interpolation: str = "linear",
         outputs: Callable | None = None, progress: Callable[[float], None] | None = None,
         accumulators: Callable | None = None) -> SimulationResult:
@@ -163,11 +162,9 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         The controller FMU, an open-loop command, or None for passive (U = 0).
     plant_parameters : dict
         Parameter values of the plant FMU, by name.
-    csv_path : path, optional
-        Stream the result to this CSV file while running (chunk by chunk).
     keep_in_memory : bool
         Keep the signals in the returned result (False for long drives: the
-        result then holds the metrics only, and the CSV file the data).
+        result then holds the metrics only, and the files of ``outputs`` the data).
     controller_outputs : list of str, optional
         Controller diagnostic outputs to record (default: all of them, the 64
         ``W_hat[i]`` included; reading fewer makes each step cheaper).
@@ -178,7 +175,8 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         (:data:`cosim.engine.delay.FORCE_INTERPOLATIONS`).
     outputs : callable, optional
         ``outputs(columns, units, descriptions) -> [OutputFile, ...]``: the result files
-        to write while the run goes (:func:`cosim.engine.outputs.open_outputs`).
+        to write while the run goes (:func:`cosim.engine.outputs.open_outputs`; one CSV
+        file: :func:`cosim.engine.outputs.csv_file`).
     progress : callable, optional
         Called with the simulated time reached after every block.
     accumulators : callable, optional
@@ -214,8 +212,8 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
                     block_rows)
         files = list(outputs(wiring.columns, wiring.units, wiring.descriptions)) if outputs else []
         extra = list(accumulators(wiring.columns)) if accumulators else []
-        return _run(wiring, loop, controller, plant_parameters or {}, csv_path, keep_in_memory,
-                    files, progress, extra)
+        return _run(wiring, loop, controller, plant_parameters or {}, keep_in_memory, files,
+                    progress, extra)
     finally:
         for inst in reversed(instances):
             inst.free()
@@ -329,7 +327,7 @@ def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
         state.command = state.ctrl.get(t0)[0]
 
 
-def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_path,
+def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
          keep_in_memory: bool, files: list[OutputFile], progress,
          extra_accumulators: list) -> SimulationResult:
     """Initialise, step the blocks, keep every row; the result whatever stopped the run.
@@ -339,8 +337,7 @@ def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict, csv_pa
     those a computation in turn would give."""
     exp, lay, rows, n_steps = loop.experiment, loop.layout, loop.rows, loop.n_steps
     metrics = MetricsAccumulator(wiring.columns, exp.step)
-    recorder = Recorder(wiring.columns, outputs=files, csv_path=csv_path, units=wiring.units,
-                        descriptions=wiring.descriptions, keep_in_memory=keep_in_memory,
+    recorder = Recorder(wiring.columns, outputs=files, keep_in_memory=keep_in_memory,
                         accumulators=[metrics, *extra_accumulators])
     status = dict(success=True, message="completed", diverged=False, diverged_time=None)
     state = LoopState(exp.start_time)

@@ -187,6 +187,13 @@ def _xml_text(text: str) -> str:
 _WRITERS = {"csv": CsvOutput, "mdf4": Mdf4Output, "npz": NpzOutput}
 
 
+def csv_file(path: str | Path):
+    """The ``outputs`` argument of :func:`cosim.engine.master.run` that streams the result
+    to the one CSV file ``path`` (units in ``result.units.json`` style beside it)."""
+    return lambda columns, units, descriptions: [CsvOutput(Path(path), columns, units,
+                                                           descriptions)]
+
+
 def open_outputs(folder: str | Path, formats, columns: list[str], units: dict[str, str],
                  descriptions: dict[str, str], metadata: dict | None = None) -> list[OutputFile]:
     """One writer per format in ``formats`` (of :data:`FILE_NAMES`) into ``folder``."""

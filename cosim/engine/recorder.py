@@ -11,11 +11,9 @@ every row computed.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from cosim.engine.outputs import CsvOutput, OutputFile
+from cosim.engine.outputs import OutputFile
 
 #: Rows per chunk.
 CHUNK_ROWS = 8192
@@ -30,19 +28,13 @@ class Recorder:
         Signal names (without ``time``, which is the first value of each row).
     outputs : list of OutputFile
         Result files the rows are written to as they come.
-    csv_path : path, optional
-        A CSV result file (:class:`cosim.engine.outputs.CsvOutput`) besides ``outputs``.
-    units, descriptions : dict
-        Of the columns, for the files.
     keep_in_memory : bool
         Also keep every row, for :meth:`arrays`.
     accumulators : list
         Objects with ``update(time, chunk)`` called with every flushed chunk.
     """
 
-    def __init__(self, columns, *, outputs: list[OutputFile] = (),
-                 csv_path: str | Path | None = None, units: dict | None = None,
-                 descriptions: dict | None = None, keep_in_memory: bool = True,
+    def __init__(self, columns, *, outputs: list[OutputFile] = (), keep_in_memory: bool = True,
                  accumulators=(), chunk_rows: int = CHUNK_ROWS):
         self.columns = list(columns)
         self.keep_in_memory = keep_in_memory
@@ -52,9 +44,6 @@ class Recorder:
         self._kept: list[np.ndarray] = []
         self.rows_written = 0
         self.outputs = list(outputs)
-        if csv_path is not None:
-            self.outputs.append(CsvOutput(Path(csv_path), self.columns, units or {},
-                                          descriptions or {}))
 
     def append(self, time: float, values) -> None:
         """Add one row: ``time`` and the values of the columns in order."""

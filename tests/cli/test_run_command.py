@@ -211,10 +211,11 @@ def test_the_three_formats_hold_the_same_values_with_units(recorded_run):
 
 def test_the_csv_reads_back_to_the_computed_floats(fmus, tmp_path):
     """Round-trip exactness against the in-memory result of the same run."""
+    from cosim.engine.outputs import csv_file
     from cosim.engine.point import RunPoint, run_point
 
     point = RunPoint(road="iso8608-D", controller="ft", stop_time=0.5)
-    result = run_point(point, fmus, csv_path=tmp_path / "r.csv")
+    result = run_point(point, fmus, outputs=csv_file(tmp_path / "r.csv"))
     header, values = _read_csv_exactly(tmp_path / "r.csv")
     for i, name in enumerate(header[1:], start=1):
         computed = result.signals[name]

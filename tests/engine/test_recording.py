@@ -7,6 +7,7 @@ import pytest
 
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
+from cosim.engine.outputs import CsvOutput, csv_file
 from cosim.engine.recorder import Recorder
 from cosim.engine.results import read_csv
 from cosim.metrics.accumulator import compute_metrics
@@ -18,8 +19,9 @@ pytestmark = pytest.mark.integration
 def test_streamed_file_equals_the_in_memory_result_and_is_deterministic(plant_fmu, tmp_path):
     """Checklist 19: the same configuration gives a bitwise identical result file."""
     experiment = Experiment(road=make_road("iso8608-C", duration=20.0), stop_time=20.0)
-    first = run(plant_fmu, experiment, csv_path=tmp_path / "a.csv")
-    second = run(plant_fmu, experiment, csv_path=tmp_path / "b.csv", keep_in_memory=False)
+    first = run(plant_fmu, experiment, outputs=csv_file(tmp_path / "a.csv"))
+    second = run(plant_fmu, experiment, outputs=csv_file(tmp_path / "b.csv"),
+                 keep_in_memory=False)
     first.to_csv(tmp_path / "c.csv")
     a, b, c = ((tmp_path / n).read_bytes() for n in ("a.csv", "b.csv", "c.csv"))
     assert a == b == c
@@ -33,8 +35,13 @@ def test_streamed_file_equals_the_in_memory_result_and_is_deterministic(plant_fm
             assert value == whole[key], key
 
 
+def _csv(path):
+    return CsvOutput(path, ["a", "b"], {}, {})
+
+
 def test_recorder_flushes_every_row_on_close(tmp_path):
-    rec = Recorder(["a", "b"], csv_path=tmp_path / "r.csv", keep_in_memory=False, chunk_rows=7)
+    rec = Recorder(["a", "b"], outputs=[_csv(tmp_path / "r.csv")], keep_in_memory=False,
+                   chunk_rows=7)
     for k in range(30):
         rec.append(k * 0.1, [k, -k])
     rec.close()
@@ -46,11 +53,11 @@ def test_recorder_flushes_every_row_on_close(tmp_path):
 
 def test_recorder_blocks_and_rows_give_the_same_file(tmp_path):
     rows = np.column_stack([np.arange(20) * 0.1, np.arange(20.0), -np.arange(20.0)])
-    by_row = Recorder(["a", "b"], csv_path=tmp_path / "rows.csv", chunk_rows=6)
+    by_row = Recorder(["a", "b"], outputs=[_csv(tmp_path / "rows.csv")], chunk_rows=6)
     for row in rows:
         by_row.append(row[0], row[1:])
     by_row.close()
-    by_block = Recorder(["a", "b"], csv_path=tmp_path / "blocks.csv", chunk_rows=6)
+    by_block = Recorder(["a", "b"], outputs=[_csv(tmp_path / "blocks.csv")], chunk_rows=6)
     by_block.append(rows[0, 0], rows[0, 1:])  # a pending row is written before the block
     by_block.extend(rows[1:13])
     by_block.extend(rows[13:])

@@ -8,7 +8,7 @@ import pytest
 
 from fmu_controller import (AdaptiveSuspensionController, ControllerDivergenceError,
                             ControllerParameters, ControllerStepError)
-from fmu_controller.replay import TRACE_SIGNALS, replay
+from support.controller_replay import TRACE_SIGNALS, replay
 
 H = 1e-3
 

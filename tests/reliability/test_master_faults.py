@@ -18,6 +18,7 @@ import pytest
 
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
+from cosim.engine.outputs import csv_file
 from cosim.engine.results import read_csv
 from cosim.errors import ConfigurationError
 from cosim.roads import BumpRoad, FlatRoad
@@ -51,7 +52,8 @@ def test_items25_fault_mid_run_stops_cleanly_and_keeps_the_samples(faulty_plant_
     """Item 25: which FMU, at what time, why; every sample so far in a valid file."""
     csv_path = tmp_path / "result.csv"
     result = run(faulty_plant_fmu, Experiment(road=BumpRoad(), stop_time=1.0),
-                 plant_parameters={"fault_time": 0.5, "fault_mode": mode}, csv_path=csv_path)
+                 plant_parameters={"fault_time": 0.5, "fault_mode": mode},
+                 outputs=csv_file(csv_path))
     assert not result.success
     assert fragment in result.message
     if mode != 3:
@@ -143,10 +145,14 @@ def test_peak_memory_does_not_grow_with_the_length_of_a_streamed_run(plant_fmu, 
     of 60 s holds no more memory than one of 6 s."""
     peaks = []
     for stop in (6.0, 60.0):
-        code = (f"from cosim.engine.experiment import Experiment\nfrom cosim.engine.master import run\nfrom cosim.roads import make_road\n"
+        code = (f"from cosim.engine.experiment import Experiment\n"
+                f"from cosim.engine.master import run\n"
+                f"from cosim.engine.outputs import csv_file\n"
+                f"from cosim.roads import make_road\n"
                 f"import resource\n"
                 f"r = run({str(plant_fmu)!r}, Experiment(road=make_road('iso8608-C', "
-                f"duration={stop}), stop_time={stop}), csv_path={str(tmp_path / 'r.csv')!r}, "
+                f"duration={stop}), stop_time={stop}), "
+                f"outputs=csv_file({str(tmp_path / 'r.csv')!r}), "
                 f"keep_in_memory=False)\nassert r.success and r.metadata['rows'] == "
                 f"{round(stop * 1000) + 1}\n"
                 f"print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")

@@ -1,7 +1,8 @@
 """Run the controller core open loop on recorded measurements.
 
 This is the reference against which an FMU build of the controller can be compared: feed
-both the same ``x1, x2, x2dot`` sequence and compare the outputs sample by sample.
+both the same ``x1, x2, x2dot`` sequence and compare the outputs sample by sample. It lives
+with the tests, its only users, so that the controller FMU does not carry it.
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .core import AdaptiveSuspensionController
-from .errors import ControllerDivergenceError, ControllerStepError
+from fmu_controller.core import AdaptiveSuspensionController
+from fmu_controller.errors import ControllerDivergenceError, ControllerStepError
 
 __all__ = ["ControllerTrace", "TRACE_SIGNALS", "replay"]
 
