@@ -6,7 +6,12 @@ inputs set for it (the plant's x1, x2, x3, x4 and tire force at t_k) and leaves
 ``actuator_force`` = U(t_k+1), the command for the next step; the diagnostic outputs
 belong to the step just taken. No output depends on the inputs set after the step (no
 direct feedthrough). The predictor's matrices are built at the first ``doStep`` for its
-step size; a later step of another size is refused (``fmi2Fatal``).
+step size; a later step of another size is refused (``fmi2Fatal``): the shared step
+outline of :class:`fmu_common.core_slave.CoreSlave`.
+
+The parameter ``force_ramps`` is the engine's internal name too; how it relates to the
+controller's ``coupling_delay_steps`` and the master's ``force_interpolation`` is in
+:mod:`cosim.engine.delay` ("One fact, its names").
 """
 
 from __future__ import annotations

@@ -16,7 +16,11 @@ after its step (the force commanded at t_j then appears in the measured
 acceleration at t_j + tau + h); 0 when the plant receives the delayed force as a
 straight line over each step, whose end value is U(t_k - tau) (the project's
 master and SSP export, which set it), or when the acceleration is measured at
-the instant the delayed force is applied.
+the instant the delayed force is applied. Inside the engine the same number is
+``coupling_steps`` = ``coupling_steps_for(force_ramps)``; the table of the public and
+internal names of this fact is in :mod:`cosim.engine.delay` ("One fact, its names").
+
+The step itself is the shared outline of :class:`fmu_common.core_slave.CoreSlave`.
 """
 
 from __future__ import annotations

@@ -12,6 +12,11 @@ line holds when its own delay is at least one step (tau >= (coupling_steps + 1)*
 otherwise, a hold): a plant with a rate input then follows the straight line between the
 delayed samples, as the project's master feeds it. Before the first step the outputs are
 ``initial_output`` and 0, the history before t0.
+
+``coupling_steps`` (the public parameter) is the internal name too: the steps the master
+adds at this FMU's boundary (:mod:`fmu_delay.compensation`; the names of the coupling
+across the project are tabled in :mod:`cosim.engine.delay`, "One fact, its names"). The
+step is the shared outline of :class:`fmu_common.core_slave.CoreSlave`.
 """
 
 from __future__ import annotations

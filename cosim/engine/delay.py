@@ -27,6 +27,26 @@ controller's ``coupling_delay_steps`` (:func:`coupling_steps_for`): with the
 line, the force at its end point, :math:`U(t_k - \tau)` (0 steps); with the
 hold, the force held over the last step, :math:`U(t_{k-1} - \tau)` (1 step).
 
+One fact, its names
+-------------------
+Inside the code the fact is ``force_ramps`` (True: the plant receives the delayed force
+as a line over each step) and, derived from it, ``coupling_steps`` (the communication
+steps between the force reaching the plant and its appearance in the measured
+acceleration, :func:`coupling_steps_for`). The public names, kept for the FMUs' users and
+the command line, map onto them:
+
+============================================  ===============================================
+public name                                   internal
+============================================  ===============================================
+``force_interpolation`` of ``master.run``     ``DelayBuffer.force_ramps`` = ``"linear"`` and
+(``"linear"``, ``"hold"``)                    :math:`\tau \ge h`
+``force_ramps``, ``BaselineController`` FMU   ``force_ramps``
+``coupling_delay_steps``,                     ``coupling_steps`` =
+``SuspensionController`` FMU                  ``coupling_steps_for(force_ramps)``
+``coupling_steps``, ``InputDelay`` FMU        the steps a Jacobi master adds at that FMU's
+                                              output (:mod:`fmu_delay.compensation`)
+============================================  ===============================================
+
 The line itself is :class:`fmu_common.delay_line.DelayLine`, shared with the
 ``InputDelay`` FMU so that both realise the same delay bit for bit.
 """
@@ -63,18 +83,18 @@ class DelayBuffer(DelayLine):
             raise ConfigurationError(str(exc)) from None
         self.interpolation = interpolation
         #: True when the plant receives the line of every step (``"linear"`` and tau >= h).
-        self.linear = interpolation == "linear" and self.ramps
+        self.force_ramps = interpolation == "linear" and self.ramps
 
     def push_force(self, command: float) -> tuple[float, float]:
         """Append :math:`U(t_k)`; return the plant's ``actuator_force`` and
         ``actuator_force_rate`` for the coming step (the rate 0 when the force is held)."""
-        if self.linear:
+        if self.force_ramps:
             return self.push_ramp(command)
         return self.push(command), 0.0
 
 
-def coupling_steps_for(linear: bool) -> int:
+def coupling_steps_for(force_ramps: bool) -> int:
     """The controller's ``coupling_delay_steps`` for a plant that receives the force as a
     line (0) or held (1): the steps between the force reaching the plant and its
     appearance in the plant's acceleration output (see the module docstring)."""
-    return 0 if linear else 1
+    return 0 if force_ramps else 1

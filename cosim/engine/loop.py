@@ -177,7 +177,7 @@ class Loop:
         exp, lay, cell = self.experiment, self.layout, self.cell
         h, t0, n_steps, limit = exp.step, exp.start_time, self.n_steps, exp.divergence_limit
         buffer = self.buffer
-        push = buffer.push_ramp if buffer.linear else buffer.push_force
+        push = buffer.push_ramp if buffer.force_ramps else buffer.push_force
         width, row_bytes, base = lay.width, 8 * lay.width, self.block.ctypes.data
         X1, STROKE = lay.plant + lay.i_x1, lay.plant + lay.i_stroke
         DELAYED, RATE, FORCE, NEXT = lay.delayed, lay.delayed + 1, lay.force, lay.next

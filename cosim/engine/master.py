@@ -317,8 +317,8 @@ def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
     if ctrl is not None:
         # What the controller must know of how the plant receives the force, where it has
         # the parameter (given values win).
-        matched = {COUPLING_PARAMETER: coupling_steps_for(loop.buffer.linear),
-                   RAMPS_PARAMETER: loop.buffer.linear}
+        matched = {COUPLING_PARAMETER: coupling_steps_for(loop.buffer.force_ramps),
+                   RAMPS_PARAMETER: loop.buffer.force_ramps}
         known = ctrl.names_with("parameter")
         parameters = {**{k: v for k, v in matched.items() if k in known},
                       **controller.parameters}

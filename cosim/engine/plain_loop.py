@@ -19,13 +19,13 @@ from fmu_plant.quarter_car import OUTPUT_NAMES, QuarterCar, QuarterCarParameters
 
 
 def run_plain(experiment: Experiment, controller: ControllerParameters | None,
-              plant: QuarterCarParameters | None = None, coupling_delay_steps: int | None = None,
+              plant: QuarterCarParameters | None = None, coupling_steps: int | None = None,
               force_interpolation: str = "linear") -> dict:
     """Run the loop of :mod:`cosim.engine.master` on the cores; return ``{name: array}``.
 
     ``controller=None`` is the passive suspension. The force reaches the plant as in the
     master (``force_interpolation``, :mod:`cosim.engine.delay`), and the controller's
-    compensator delay is ``tau_nominal + coupling_delay_steps * h``, by default the steps
+    compensator delay is ``tau_nominal + coupling_steps * h``, by default the steps
     the master gives the controller FMU (0 when the plant receives the force as a line,
     1 when held). Columns: ``time``, the plant outputs, ``actuator_force``,
     ``actuator_force_delayed`` and ``actuator_force_delayed_rate`` (the same meaning as in
@@ -34,14 +34,14 @@ def run_plain(experiment: Experiment, controller: ControllerParameters | None,
     n = experiment.check()
     h, t0 = experiment.step, experiment.start_time
     buffer = DelayBuffer(experiment.delay, h, force_interpolation)
-    if coupling_delay_steps is None:
-        coupling_delay_steps = coupling_steps_for(buffer.linear)
+    if coupling_steps is None:
+        coupling_steps = coupling_steps_for(buffer.force_ramps)
     car = QuarterCar(plant or QuarterCarParameters())
     ctrl = None
     if controller is not None:
         ctrl = AdaptiveSuspensionController(
             dataclasses.replace(controller, tau_nominal=controller.tau_nominal
-                                + coupling_delay_steps * h), step_size=h, start_time=t0)
+                                + coupling_steps * h), step_size=h, start_time=t0)
     z = np.asarray(experiment.road.height(t0 + np.arange(n + 1) * h), dtype=float).tolist()
     car.road_height = z[0]
     car.road_velocity = (z[1] - z[0]) / h  # the inputs of the first step

@@ -62,14 +62,14 @@ def test_push_ramp_gives_the_delayed_value_of_push_and_the_slope_over_the_next_s
     u = 3.0 + 250.0 * np.arange(60)  # 250 per step
     for delay in (1e-3, 2.5e-3, 0.04, 0.0403):
         plain, ramped = DelayBuffer(delay, h), DelayBuffer(delay, h)
-        assert ramped.linear
+        assert ramped.force_ramps
         pairs = [ramped.push_force(float(v)) for v in u]
         assert [p[0] for p in pairs] == [plain.push(float(v)) for v in u]  # bitwise
         settled = int(np.ceil(delay / h)) + 1  # both ends after the zero history
         np.testing.assert_allclose([p[1] for p in pairs[settled:]], 250.0 / h, rtol=1e-9)
     for delay, interpolation in ((0.0, "linear"), (0.4e-3, "linear"), (0.04, "hold")):
         buffer = DelayBuffer(delay, h, interpolation)
-        assert not buffer.linear
+        assert not buffer.force_ramps
         assert all(buffer.push_force(float(v))[1] == 0.0 for v in u)
     with pytest.raises(ConfigurationError, match="linear, hold"):
         DelayBuffer(0.04, h, "cubic")

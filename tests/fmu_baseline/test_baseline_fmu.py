@@ -36,7 +36,7 @@ def plain_loop(experiment: Experiment, params: BaselineParameters) -> dict:
     n, h = experiment.check(), experiment.step
     buffer = DelayBuffer(experiment.delay, h)
     # As the master does: the predictor told whether the force ramps.
-    params = dataclasses.replace(params, force_ramps=buffer.linear)
+    params = dataclasses.replace(params, force_ramps=buffer.force_ramps)
     car, core = QuarterCar(QuarterCarParameters()), BaselineCore(params, h)
     z = np.asarray(experiment.road.height(np.arange(n + 1) * h), dtype=float)
     car.road_height, car.road_velocity = z[0], (z[1] - z[0]) / h
