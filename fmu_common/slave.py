@@ -106,7 +106,9 @@ class TableSlave(Fmi2Slave):
 
     Subclasses implement :meth:`initialize` (build the core from the
     parameters, called on exit from initialisation mode), :meth:`step`, and
-    :meth:`snapshot_core` / :meth:`restore_core` for the FMU state.
+    :meth:`snapshot_core` / :meth:`restore_core` for the FMU state. The project's FMUs
+    derive from :class:`fmu_common.core_slave.CoreSlave`, whose :meth:`step` is the
+    outline they share.
 
     A failed initialisation (bad parameters) is logged with Error status and
     every later ``doStep`` returns ``fmi2Discard`` with the reason; a master
