@@ -30,6 +30,7 @@ far below any excitation the PE monitor (Remark 5) would report.
 
 from __future__ import annotations
 
+import csv
 import math
 import shutil
 import tempfile
@@ -38,6 +39,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+from cosim.engine.controllers import SCALAR_DIAGNOSTICS
+from cosim.engine.point import RunPoint, run_point
 
 #: Allowed difference as a share of the reference signal's peak (module docstring).
 RTOL_OF_PEAK = 1e-9
@@ -109,9 +116,6 @@ def closed_loop(python_fmus: dict, native_fmus: dict, stop_time: float = 10.0,
                 roads: Sequence[str] = ROADS, delays: Sequence[float] = DELAYS,
                 laws: Sequence[str] = LAWS) -> list[Comparison]:
     """Every (road, delay, law) through the master, Python flavour against native."""
-    from cosim.engine.controllers import SCALAR_DIAGNOSTICS
-    from cosim.engine.point import RunPoint, run_point
-
     mixed = {**python_fmus, **native_fmus}
     out = []
     for road in roads:
@@ -136,9 +140,6 @@ class _Slave:
 
     def __init__(self, path: Path, name: str, parameters: dict,
                  inputs: Sequence[str] = SENSORS):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
         self.md = read_model_description(str(path))
         self.vars = {v.name: v for v in self.md.modelVariables}
         self._dir = tempfile.mkdtemp(prefix="b2b_")
@@ -161,8 +162,6 @@ class _Slave:
 
     def step(self, t: float, h: float, values) -> tuple[bool, list[float]]:
         """Set the inputs, step from ``t`` by ``h``: (stepped, the outputs after)."""
-        from fmpy.fmi1 import FMICallException
-
         self.fmu.setReal(self.inputs, list(values))
         try:
             self.fmu.doStep(t, h)
@@ -306,8 +305,6 @@ def summarise(comparisons: Iterable[Comparison]) -> list[Comparison]:
 def write_report(comparisons: list[Comparison], folder: Path, settings: dict) -> Path:
     """``folder/backtoback.md`` (per part and output: worst difference, pass/fail) and
     ``folder/backtoback.csv`` (every case and output)."""
-    import csv
-
     folder.mkdir(parents=True, exist_ok=True)
     with open(folder / "backtoback.csv", "w", newline="") as f:
         writer = csv.writer(f)
