@@ -32,7 +32,7 @@ static const double AB2_NEW = 1.5, AB2_OLD = -0.5;
 size_t ctl_estimator_doubles(size_t n)
 {
     /* B, z, W, O_B, HO_B, two increments, increment, work */
-    return (n + 1) * (n + 1) + 3 * (n + 1) + 4 * n + n * n + 2 * n;
+    return (n + 1) * (n + 1) + 3 * (n + 1) + 4 * n + n * n + 3 * n;
 }
 
 void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem)
@@ -57,13 +57,48 @@ void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem)
     est->work = mem;
 }
 
-static double dot(const double *x, const double *y, size_t n)
+/* Kernels. Every sum of products runs in four partial sums (the terms j = 0, 1, 2, 3
+ * mod 4), added as (s0 + s1) + (s2 + s3) with the last n mod 4 terms in s0, and every
+ * elementwise loop goes in steps of four: compilers vectorise both at -O2 without
+ * changing a bit, and a compiler that does not gives the same results. */
+double ctl_dot(const double *restrict x, const double *restrict y, size_t n)
 {
-    double sum = 0.0;
-    size_t i;
-    for (i = 0; i < n; ++i)
-        sum += x[i] * y[i];
-    return sum;
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t j;
+    for (j = 0; j + 3 < n; j += 4) {
+        s0 += x[j] * y[j];
+        s1 += x[j + 1] * y[j + 1];
+        s2 += x[j + 2] * y[j + 2];
+        s3 += x[j + 3] * y[j + 3];
+    }
+    for (; j < n; ++j)
+        s0 += x[j] * y[j];
+    return (s0 + s1) + (s2 + s3);
+}
+
+/* row += zi z (elementwise), and returns the new row times w (the sums of ctl_dot) */
+static double update_row_dot(double *restrict row, double zi, const double *restrict z,
+                             const double *restrict w, size_t m)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t j;
+    for (j = 0; j + 3 < m; j += 4) {
+        const double b0 = row[j] + zi * z[j], b1 = row[j + 1] + zi * z[j + 1],
+                     b2 = row[j + 2] + zi * z[j + 2], b3 = row[j + 3] + zi * z[j + 3];
+        row[j] = b0;
+        row[j + 1] = b1;
+        row[j + 2] = b2;
+        row[j + 3] = b3;
+        s0 += b0 * w[j];
+        s1 += b1 * w[j + 1];
+        s2 += b2 * w[j + 2];
+        s3 += b3 * w[j + 3];
+    }
+    for (; j < m; ++j) {
+        row[j] += zi * z[j];
+        s0 += row[j] * w[j];
+    }
+    return (s0 + s1) + (s2 + s3);
 }
 
 void ctl_estimator_reset(CtlEstimator *est, double W_initial)
@@ -82,8 +117,9 @@ void ctl_estimator_reset(CtlEstimator *est, double W_initial)
     est->W[n] = -1.0;
     est->scale = est->O_scale = 1.0;
     est->O_norm = est->lambda_min_H = 0.0;
-    est->W_norm = sqrt(dot(est->W, est->W, n));
+    est->W_norm = sqrt(ctl_dot(est->W, est->W, n));
     est->updates = 0;
+    est->O_B_ready = 0;
 }
 
 /* scale <- scale exp(-ell h), folded into B below RENORMALISE_BELOW */
@@ -100,18 +136,17 @@ static void decay_scale(CtlEstimator *est)
     est->scale = scale;
 }
 
-/* B += z z^T, whole matrix (z_i z_j = z_j z_i exactly: B stays bitwise symmetric) */
-static void add_rank_one(CtlEstimator *est)
+/* B += z z^T over the whole matrix (z_i z_j = z_j z_i exactly: B stays bitwise
+ * symmetric), and in the same pass over B, O_B = [B_H, B_G] [W_hat; -1] (28) with the new
+ * B: W_hat does not change before the update that needs O. */
+static void add_rank_one_and_O_B(CtlEstimator *est)
 {
-    const size_t m = est->n + 1;
-    const double *z = est->z;
-    size_t i, j;
-    for (i = 0; i < m; ++i) {
-        double *row = est->B + i * m;
-        const double zi = z[i];
-        for (j = 0; j < m; ++j)
-            row[j] += zi * z[j];
-    }
+    const size_t n = est->n, m = n + 1;
+    size_t i;
+    for (i = 0; i < n; ++i)
+        est->O_B[i] = update_row_dot(est->B + i * m, est->z[i], est->z, est->W, m);
+    (void)update_row_dot(est->B + n * m, est->z[n], est->z, est->W, m); /* [G^T, q] */
+    est->O_B_ready = 1;
 }
 
 void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V)
@@ -124,7 +159,7 @@ void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V)
     for (i = 0; i < n; ++i)
         est->z[i] = Phi_f[i] * root;
     est->z[n] = root * V;
-    add_rank_one(est);
+    add_rank_one_and_O_B(est);
 }
 
 void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_before,
@@ -138,7 +173,7 @@ void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_be
     for (i = 0; i < n; ++i)
         est->z[i] = half * Phi_f_before[i] + half * Phi_f[i];
     est->z[n] = half * (V + V_before);
-    add_rank_one(est);
+    add_rank_one_and_O_B(est);
 }
 
 /* O_B = [B_H, B_G] [W_hat; -1], O = scale O_B (28), |O| */
@@ -146,15 +181,17 @@ static void compute_O_B(CtlEstimator *est)
 {
     const size_t n = est->n, m = n + 1;
     size_t i;
-    for (i = 0; i < n; ++i)
-        est->O_B[i] = dot(est->B + i * m, est->W, m);
+    if (!est->O_B_ready) /* else computed with the rank-one update of this step */
+        for (i = 0; i < n; ++i)
+            est->O_B[i] = ctl_dot(est->B + i * m, est->W, m);
+    est->O_B_ready = 0;
     est->O_scale = est->scale;
-    est->O_norm = est->scale * sqrt(dot(est->O_B, est->O_B, n));
+    est->O_norm = est->scale * sqrt(ctl_dot(est->O_B, est->O_B, n));
 }
 
 void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
 {
-    const size_t n = est->n, m = n + 1;
+    const size_t n = est->n;
     const double h_Gamma = est->h_Gamma;
     const double c_Phi = h_Gamma * r; /* the gradient term Gamma Phi r of every law */
     double c_O = 0.0, c_HO = 0.0, c_W = 0.0;
@@ -166,8 +203,8 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
     if (est->law == CTL_LAW_FT) { /* (31)-(32): -Gamma M = -Gamma L (O + H O / |O|) */
         const double scale = est->scale;
         const double guard = est->O_norm > est->O_epsilon ? est->O_norm : est->O_epsilon;
-        for (i = 0; i < n; ++i) /* [B_H, B_G] [O_B; 0] */
-            est->HO_B[i] = dot(est->B + i * m, est->O_B, m);
+        for (i = 0; i < n; ++i) /* B_H O_B */
+            est->HO_B[i] = ctl_dot(est->B + i * (n + 1), est->O_B, n);
         c_O = -h_Gamma * est->L * scale;
         c_HO = -h_Gamma * est->L * scale * scale / guard;
         for (i = 0; i < n; ++i)
@@ -196,12 +233,12 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
     for (i = 0; i < n; ++i)
         W[i] += increment[i];
     {
-        const double squared_norm = dot(W, W, n);
+        const double squared_norm = ctl_dot(W, W, n);
         if (est->W_max < HUGE_VAL && squared_norm > est->W_max * est->W_max) {
             const double factor = est->W_max / sqrt(squared_norm); /* projection P */
             for (i = 0; i < n; ++i)
                 W[i] *= factor;
-            est->W_norm = sqrt(dot(W, W, n));
+            est->W_norm = sqrt(ctl_dot(W, W, n));
         } else {
             est->W_norm = sqrt(squared_norm);
         }

@@ -225,15 +225,6 @@ static double delayed(const CtlInstance *inst)
     return (1.0 - inst->hist_fraction) * old + inst->hist_fraction * older;
 }
 
-static double dot(const double *x, const double *y, size_t n)
-{
-    double sum = 0.0;
-    size_t i;
-    for (i = 0; i < n; ++i)
-        sum += x[i] * y[i];
-    return sum;
-}
-
 int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
 {
     const CtlParams *p;
@@ -322,7 +313,7 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
     else if (k)
         ctl_estimator_accumulate(&inst->est, inst->Phi_f, V);
 
-    Udot = -m_s * (dot(inst->est.W, inst->Phi, n) + (p->k_s + 1.0) * r); /* (24) */
+    Udot = -m_s * (ctl_dot(inst->est.W, inst->Phi, n) + (p->k_s + 1.0) * r); /* (24) */
     ctl_estimator_update(&inst->est, inst->Phi, r); /* (31)-(32), W_hat to t_k+1 */
     if (k % inst->pe_check_steps == 0)
         ctl_estimator_refresh_lambda_min(&inst->est); /* Remark 5 */

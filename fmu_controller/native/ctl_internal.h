@@ -78,11 +78,14 @@ typedef struct CtlEstimator {
     double *HO_B;         /* n */
     double *inc[2];       /* Adams-Bashforth increments, rows that take turns */
     double *increment;    /* n */
-    double *work;         /* n*n + 2n for the eigenvalue solver */
+    double *work;         /* n*n + 3n for the eigenvalue solver */
     double scale, O_scale, O_norm, lambda_min_H, W_norm;
     unsigned long long updates;
+    int O_B_ready;        /* O_B computed with this step's rank-one update */
 } CtlEstimator;
 
+/** x . y in four partial sums, vectorisable (adaptation.c). */
+double ctl_dot(const double *x, const double *y, size_t n);
 /** Doubles the estimator's arrays need for n rules. */
 size_t ctl_estimator_doubles(size_t n);
 /** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles). */
@@ -94,7 +97,7 @@ void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_be
 void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
 void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
 /** Smallest eigenvalue of the symmetric n x n matrix a (row-major, stride lda); work has
- *  n*n + 2n doubles (eigen.c). */
+ *  n*n + 3n doubles (eigen.c). */
 double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work);
 
 /* --- the instance (core.c, state.c) --------------------------------------------------- */

@@ -19,57 +19,79 @@
 /** Bisection steps at most (about 53 are needed to reach the tolerance). */
 #define BISECTION_STEPS 200
 
+/* p[0..l] = A u for the symmetric leading block of a (lower triangle, row-major, stride n):
+ * one pass over the rows, each element used twice (as A[r][k] and as A[k][r]). */
+static void symmetric_times(const double *a, size_t n, size_t l, const double *restrict u,
+                            double *restrict p)
+{
+    size_t r, k;
+    for (k = 0; k <= l; ++k)
+        p[k] = 0.0;
+    for (r = 0; r <= l; ++r) {
+        const double *restrict row = a + r * n;
+        const double ur = u[r];
+        double s0 = 0.0, s1 = 0.0;
+        for (k = 0; k + 1 < r; k += 2) {
+            s0 += row[k] * u[k];
+            s1 += row[k + 1] * u[k + 1];
+            p[k] += row[k] * ur;
+            p[k + 1] += row[k + 1] * ur;
+        }
+        for (; k < r; ++k) {
+            s0 += row[k] * u[k];
+            p[k] += row[k] * ur;
+        }
+        p[r] += (s0 + s1) + row[r] * ur;
+    }
+}
+
 /* Householder tridiagonalisation of the lower triangle of a (n x n, row-major, destroyed):
- * diagonal d[0..n-1], sub-diagonal e[1..n-1] (e[0] = 0). The eigenvalue-only form of the
- * classic tred2 algorithm. */
-static void tridiagonalise(double *a, size_t n, double *d, double *e)
+ * diagonal d[0..n-1], sub-diagonal e[1..n-1] (e[0] = 0); p has n doubles of room. The
+ * eigenvalue-only form of the classic tred2 algorithm: row i is reduced by the reflection
+ * I - u u^T / h, and the block before it by A <- A - u q^T - q u^T, q = p - (u.p / 2h) u,
+ * p = A u / h. */
+static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
 {
     size_t i, j, k;
     for (i = n - 1; i > 0; --i) {
         const size_t l = i - 1;
         double *ai = a + i * n;
-        double h = 0.0;
-        if (l > 0) {
-            double scale = 0.0;
-            for (k = 0; k <= l; ++k)
-                scale += fabs(ai[k]);
-            if (scale == 0.0) {
-                e[i] = ai[l];
-            } else {
-                double f, g, hh;
-                for (k = 0; k <= l; ++k) {
-                    ai[k] /= scale;
-                    h += ai[k] * ai[k];
-                }
-                f = ai[l];
-                g = f >= 0.0 ? -sqrt(h) : sqrt(h);
-                e[i] = scale * g;
-                h -= f * g;
-                ai[l] = f - g;
-                f = 0.0;
-                for (j = 0; j <= l; ++j) { /* p = A u / h, into e[0..l] */
-                    const double *aj = a + j * n;
-                    g = 0.0;
-                    for (k = 0; k <= j; ++k)
-                        g += aj[k] * ai[k];
-                    for (k = j + 1; k <= l; ++k)
-                        g += a[k * n + j] * ai[k];
-                    e[j] = g / h;
-                    f += e[j] * ai[j];
-                }
-                hh = f / (h + h);
-                for (j = 0; j <= l; ++j) { /* A -= u q^T + q u^T, q = p - hh u */
-                    double *aj = a + j * n;
-                    f = ai[j];
-                    e[j] = g = e[j] - hh * f;
-                    for (k = 0; k <= j; ++k)
-                        aj[k] -= f * e[k] + g * ai[k];
-                }
-            }
-        } else {
+        double h = 0.0, scale = 0.0;
+        for (k = 0; k <= l; ++k)
+            scale += fabs(ai[k]);
+        if (l == 0 || scale == 0.0) {
             e[i] = ai[l];
+        } else {
+            double f, g, hh;
+            for (k = 0; k <= l; ++k) {
+                ai[k] /= scale;
+                h += ai[k] * ai[k];
+            }
+            f = ai[l];
+            g = f >= 0.0 ? -sqrt(h) : sqrt(h);
+            e[i] = scale * g;
+            h -= f * g;
+            ai[l] = f - g; /* u = ai[0..l] */
+            symmetric_times(a, n, l, ai, p);
+            f = 0.0;
+            for (j = 0; j <= l; ++j) {
+                p[j] /= h;
+                f += p[j] * ai[j];
+            }
+            hh = f / (h + h);
+            for (j = 0; j <= l; ++j)
+                p[j] -= hh * ai[j]; /* q */
+            for (j = 0; j <= l; ++j) {
+                double *restrict aj = a + j * n;
+                const double uj = ai[j], qj = p[j];
+                for (k = 0; k + 1 <= j; k += 2) {
+                    aj[k] -= uj * p[k] + qj * ai[k];
+                    aj[k + 1] -= uj * p[k + 1] + qj * ai[k + 1];
+                }
+                for (; k <= j; ++k)
+                    aj[k] -= uj * p[k] + qj * ai[k];
+            }
         }
-        d[i] = h;
     }
     e[0] = 0.0;
     for (i = 0; i < n; ++i)
@@ -95,14 +117,14 @@ static size_t count_below(const double *d, const double *e, size_t n, double x)
 
 double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work)
 {
-    double *copy = work, *d = work + n * n, *e = d + n;
+    double *copy = work, *d = work + n * n, *e = d + n, *p = e + n;
     double lo = HUGE_VAL, hi = -HUGE_VAL, tolerance;
     size_t i, step;
     if (n == 0)
         return 0.0;
-    for (i = 0; i < n; ++i)
-        memcpy(copy + i * n, a + i * lda, n * sizeof(double));
-    tridiagonalise(copy, n, d, e);
+    for (i = 0; i < n; ++i) /* the lower triangle */
+        memcpy(copy + i * n, a + i * lda, (i + 1) * sizeof(double));
+    tridiagonalise(copy, n, d, e, p);
     for (i = 0; i < n; ++i) { /* Gershgorin bounds of the spectrum */
         const double radius = fabs(e[i]) + (i + 1 < n ? fabs(e[i + 1]) : 0.0);
         if (!isfinite(d[i]) || !isfinite(radius))
