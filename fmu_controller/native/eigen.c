@@ -16,8 +16,8 @@
 
 #include "ctl_internal.h"
 
-/** Bisection steps at most (about 53 are needed to reach the tolerance). */
-#define BISECTION_STEPS 200
+/** Multisection passes at most (about 23 reach the tolerance). */
+#define BISECTION_STEPS 100
 
 /* p[0..l] = A u for the symmetric leading block of a (lower triangle, row-major, stride n):
  * one pass over the rows, each element used twice (as A[r][k] and as A[k][r]). */
@@ -43,6 +43,19 @@ static void symmetric_times(const double *a, size_t n, size_t l, const double *r
         }
         p[r] += (s0 + s1) + row[r] * ur;
     }
+}
+
+/* row[0..m-1] -= uj q + qj u, in pairs (vectorisable) */
+static void update_row(double *restrict row, double uj, double qj, const double *restrict q,
+                       const double *restrict u, size_t m)
+{
+    size_t k;
+    for (k = 0; k + 1 < m; k += 2) {
+        row[k] -= uj * q[k] + qj * u[k];
+        row[k + 1] -= uj * q[k + 1] + qj * u[k + 1];
+    }
+    for (; k < m; ++k)
+        row[k] -= uj * q[k] + qj * u[k];
 }
 
 /* Householder tridiagonalisation of the lower triangle of a (n x n, row-major, destroyed):
@@ -81,16 +94,8 @@ static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
             hh = f / (h + h);
             for (j = 0; j <= l; ++j)
                 p[j] -= hh * ai[j]; /* q */
-            for (j = 0; j <= l; ++j) {
-                double *restrict aj = a + j * n;
-                const double uj = ai[j], qj = p[j];
-                for (k = 0; k + 1 <= j; k += 2) {
-                    aj[k] -= uj * p[k] + qj * ai[k];
-                    aj[k + 1] -= uj * p[k + 1] + qj * ai[k + 1];
-                }
-                for (; k <= j; ++k)
-                    aj[k] -= uj * p[k] + qj * ai[k];
-            }
+            for (j = 0; j <= l; ++j) /* the rows j <= l are not row i */
+                update_row(a + j * n, ai[j], p[j], p, ai, j + 1);
         }
     }
     e[0] = 0.0;
@@ -98,21 +103,25 @@ static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
         d[i] = a[i * n + i];
 }
 
-/* Number of eigenvalues of the tridiagonal (d, e) below x. */
-static size_t count_below(const double *d, const double *e, size_t n, double x)
+/* Sturm counts at PROBES points at once (independent chains, so the divisions overlap):
+ * count[m] = the number of eigenvalues of the tridiagonal (d, e2 = e^2) below x[m], the
+ * negative pivots of the LDL^T factorisation of T - x[m] I. */
+#define PROBES 4
+static void count_below(const double *d, const double *e2, size_t n, const double *x,
+                        size_t *count)
 {
-    size_t i, count = 0;
-    double q = d[0] - x;
-    if (q < 0.0)
-        ++count;
-    for (i = 1; i < n; ++i) {
-        if (q == 0.0)
-            q = DBL_EPSILON * (fabs(e[i]) + DBL_MIN);
-        q = d[i] - x - e[i] * e[i] / q;
-        if (q < 0.0)
-            ++count;
+    double q[PROBES];
+    size_t i, m;
+    for (m = 0; m < PROBES; ++m) {
+        q[m] = d[0] - x[m];
+        count[m] = q[m] < 0.0;
     }
-    return count;
+    for (i = 1; i < n; ++i)
+        for (m = 0; m < PROBES; ++m) {
+            const double pivot = q[m] != 0.0 ? q[m] : DBL_EPSILON * (sqrt(e2[i]) + DBL_MIN);
+            q[m] = d[i] - x[m] - e2[i] / pivot;
+            count[m] += q[m] < 0.0;
+        }
 }
 
 double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work)
@@ -134,16 +143,28 @@ double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *w
         if (d[i] + radius > hi)
             hi = d[i] + radius;
     }
-    /* The tridiagonal reduction is accurate to about eps |A| absolutely: bisect to that. */
+    for (i = 0; i < n; ++i)
+        e[i] *= e[i];
+    /* The tridiagonal reduction is accurate to about eps |A| absolutely: multisection (the
+     * bracket cut into PROBES + 1 parts a pass) down to that. */
     tolerance = 0.5 * DBL_EPSILON * (fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi));
     for (step = 0; step < BISECTION_STEPS && hi - lo > tolerance; ++step) {
-        const double mid = 0.5 * lo + 0.5 * hi;
-        if (!(mid > lo && mid < hi))
-            break; /* lo and hi are adjacent doubles */
-        if (count_below(d, e, n, mid) >= 1)
-            hi = mid;
-        else
-            lo = mid;
+        double x[PROBES];
+        size_t count[PROBES], m;
+        int inside = 1;
+        for (m = 0; m < PROBES; ++m) {
+            x[m] = lo + (hi - lo) * (double)(m + 1) / (PROBES + 1);
+            inside = inside && x[m] > (m ? x[m - 1] : lo) && x[m] < hi;
+        }
+        if (!inside)
+            break; /* the bracket is a few doubles wide */
+        count_below(d, e, n, x, count);
+        for (m = 0; m < PROBES && count[m] == 0; ++m)
+            ;
+        if (m > 0)
+            lo = x[m - 1];
+        if (m < PROBES)
+            hi = x[m];
     }
     return 0.5 * lo + 0.5 * hi;
 }
