@@ -31,29 +31,32 @@ static const double AB2_NEW = 1.5, AB2_OLD = -0.5;
 
 size_t ctl_estimator_doubles(size_t n)
 {
-    /* B, z, W, O_B, HO_B, two increments, increment, work */
-    return (n + 1) * (n + 1) + 3 * (n + 1) + 4 * n + n * n + 3 * n;
+    /* B, z, W, O_B; HO_B, two increments, increment; work; each at an even offset */
+    return (n + 1) * CTL_EVEN(n + 1) + 3 * CTL_EVEN(n + 1) + 4 * CTL_EVEN(n)
+           + CTL_EVEN(n * n + 3 * n);
 }
 
 void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem)
 {
+    const size_t ld = CTL_EVEN(n + 1), even = CTL_EVEN(n);
     est->n = n;
+    est->ld = ld;
     est->B = mem;
-    mem += (n + 1) * (n + 1);
+    mem += (n + 1) * ld;
     est->z = mem;
-    mem += n + 1;
+    mem += ld;
     est->W = mem;
-    mem += n + 1;
+    mem += ld;
     est->O_B = mem;
-    mem += n + 1;
+    mem += ld;
     est->HO_B = mem;
-    mem += n;
+    mem += even;
     est->inc[0] = mem;
-    mem += n;
+    mem += even;
     est->inc[1] = mem;
-    mem += n;
+    mem += even;
     est->increment = mem;
-    mem += n;
+    mem += even;
     est->work = mem;
 }
 
@@ -65,6 +68,8 @@ double ctl_dot(const double *restrict x, const double *restrict y, size_t n)
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     size_t j;
+    x = CTL_ALIGNED(x);
+    y = CTL_ALIGNED(y);
     for (j = 0; j + 3 < n; j += 4) {
         s0 += x[j] * y[j];
         s1 += x[j + 1] * y[j + 1];
@@ -82,6 +87,9 @@ static double update_row_dot(double *restrict row, double zi, const double *rest
 {
     double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
     size_t j;
+    row = CTL_ALIGNED(row);
+    z = CTL_ALIGNED(z);
+    w = CTL_ALIGNED(w);
     for (j = 0; j + 3 < m; j += 4) {
         const double b0 = row[j] + zi * z[j], b1 = row[j + 1] + zi * z[j + 1],
                      b2 = row[j + 2] + zi * z[j + 2], b3 = row[j + 3] + zi * z[j + 3];
@@ -105,7 +113,7 @@ void ctl_estimator_reset(CtlEstimator *est, double W_initial)
 {
     const size_t n = est->n;
     size_t i;
-    memset(est->B, 0, (n + 1) * (n + 1) * sizeof(double));
+    memset(est->B, 0, (n + 1) * est->ld * sizeof(double));
     memset(est->z, 0, (n + 1) * sizeof(double));
     memset(est->O_B, 0, (n + 1) * sizeof(double));
     memset(est->HO_B, 0, n * sizeof(double));
@@ -127,7 +135,7 @@ static void decay_scale(CtlEstimator *est)
 {
     double scale = est->scale * est->decay;
     if (scale < RENORMALISE_BELOW) {
-        const size_t m = (est->n + 1) * (est->n + 1);
+        const size_t m = (est->n + 1) * est->ld; /* the padding stays 0 */
         size_t i;
         for (i = 0; i < m; ++i)
             est->B[i] *= scale;
@@ -141,11 +149,11 @@ static void decay_scale(CtlEstimator *est)
  * B: W_hat does not change before the update that needs O. */
 static void add_rank_one_and_O_B(CtlEstimator *est)
 {
-    const size_t n = est->n, m = n + 1;
+    const size_t n = est->n, m = n + 1, ld = est->ld;
     size_t i;
     for (i = 0; i < n; ++i)
-        est->O_B[i] = update_row_dot(est->B + i * m, est->z[i], est->z, est->W, m);
-    (void)update_row_dot(est->B + n * m, est->z[n], est->z, est->W, m); /* [G^T, q] */
+        est->O_B[i] = update_row_dot(est->B + i * ld, est->z[i], est->z, est->W, m);
+    (void)update_row_dot(est->B + n * ld, est->z[n], est->z, est->W, m); /* [G^T, q] */
     est->O_B_ready = 1;
 }
 
@@ -183,7 +191,7 @@ static void compute_O_B(CtlEstimator *est)
     size_t i;
     if (!est->O_B_ready) /* else computed with the rank-one update of this step */
         for (i = 0; i < n; ++i)
-            est->O_B[i] = ctl_dot(est->B + i * m, est->W, m);
+            est->O_B[i] = ctl_dot(est->B + i * est->ld, est->W, m);
     est->O_B_ready = 0;
     est->O_scale = est->scale;
     est->O_norm = est->scale * sqrt(ctl_dot(est->O_B, est->O_B, n));
@@ -204,7 +212,7 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
         const double scale = est->scale;
         const double guard = est->O_norm > est->O_epsilon ? est->O_norm : est->O_epsilon;
         for (i = 0; i < n; ++i) /* B_H O_B */
-            est->HO_B[i] = ctl_dot(est->B + i * (n + 1), est->O_B, n);
+            est->HO_B[i] = ctl_dot(est->B + i * est->ld, est->O_B, n);
         c_O = -h_Gamma * est->L * scale;
         c_HO = -h_Gamma * est->L * scale * scale / guard;
         for (i = 0; i < n; ++i)
@@ -248,6 +256,6 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
 void ctl_estimator_refresh_lambda_min(CtlEstimator *est)
 {
     /* PE monitor of Remark 5: lambda_min(H) = scale lambda_min(B_H) */
-    est->lambda_min_H = est->scale * ctl_symmetric_lambda_min(est->B, est->n, est->n + 1,
+    est->lambda_min_H = est->scale * ctl_symmetric_lambda_min(est->B, est->n, est->ld,
                                                               est->work);
 }

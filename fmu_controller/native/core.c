@@ -20,6 +20,7 @@
  * U(t_k - tau) is the linear interpolation of the stored samples (delay.py).
  */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -78,20 +79,22 @@ CtlInstance *ctl_create(const CtlParams *p, CtlAlloc alloc, CtlFree dealloc,
         dealloc = default_free;
     }
     n = cfg.n_rules;
-    doubles = ctl_estimator_doubles(n) + 4 * n;
+    doubles = ctl_estimator_doubles(n) + 4 * CTL_EVEN(n) + 1; /* + 1: room to align */
     inst = (CtlInstance *)alloc(1, sizeof(CtlInstance));
     if (inst == NULL) {
         report_once(report, ctx, "Out of memory: the controller instance was not created.");
         return NULL;
     }
     memset(inst, 0, sizeof *inst);
-    inst->mem = (double *)alloc(doubles, sizeof(double));
-    if (inst->mem == NULL) {
+    inst->block = (double *)alloc(doubles, sizeof(double));
+    if (inst->block == NULL) {
         report_once(report, ctx, "Out of memory for the controller's matrices: the "
                                  "instance was not created.");
         dealloc(inst);
         return NULL;
     }
+    /* a block of doubles is 8-byte aligned: one double more makes it 16 */
+    inst->mem = inst->block + (((uintptr_t)(void *)inst->block & 15u) ? 1 : 0);
     inst->alloc = alloc;
     inst->dealloc = dealloc;
     inst->params = *p;
@@ -99,10 +102,7 @@ CtlInstance *ctl_create(const CtlParams *p, CtlAlloc alloc, CtlFree dealloc,
     inst->n = n;
     ctl_basis_init(&inst->basis, &cfg, p->fls_width);
     ctl_estimator_bind(&inst->est, n, inst->mem);
-    inst->Phi = inst->mem + ctl_estimator_doubles(n);
-    inst->Phi_prev = inst->Phi + n;
-    inst->Phi_f = inst->Phi_prev + n;
-    inst->Phi_f_prev = inst->Phi_f + n;
+    inst->Phi_rows = inst->mem + ctl_estimator_doubles(n);
     inst->est.law = cfg.law;
     inst->est.ab2 = cfg.ab2;
     inst->est.Gamma = p->Gamma;
@@ -123,7 +123,7 @@ void ctl_free(CtlInstance *inst)
     dealloc = inst->dealloc;
     if (inst->hist != NULL)
         dealloc(inst->hist);
-    dealloc(inst->mem);
+    dealloc(inst->block);
     dealloc(inst);
 }
 
@@ -142,7 +142,11 @@ void ctl_reset(CtlInstance *inst)
     inst->e1 = inst->S = inst->Sdot = inst->e_u = inst->U_tau = 0.0;
     inst->r = inst->Ntilde = inst->V = inst->Udot = inst->Udot_applied = 0.0;
     inst->saturated = 0;
-    memset(inst->Phi, 0, 4 * inst->n * sizeof(double));
+    inst->Phi = inst->Phi_rows; /* the rows in their first turn */
+    inst->Phi_prev = inst->Phi + CTL_EVEN(inst->n);
+    inst->Phi_f = inst->Phi_prev + CTL_EVEN(inst->n);
+    inst->Phi_f_prev = inst->Phi_f + CTL_EVEN(inst->n);
+    memset(inst->Phi_rows, 0, 4 * CTL_EVEN(inst->n) * sizeof(double));
     if (inst->hist != NULL)
         memset(inst->hist, 0, inst->hist_size * sizeof(double));
     inst->hist_head = 0;

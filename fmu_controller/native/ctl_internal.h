@@ -14,6 +14,18 @@ enum { CTL_LAW_FT, CTL_LAW_EMOD, CTL_LAW_SIGMA, CTL_LAW_GRADIENT, CTL_LAW_FROZEN
 /* FLS input signals, in the order of parameters.py FLS_INPUT_SIGNALS. */
 enum { CTL_SIG_X1, CTL_SIG_X2, CTL_SIG_X2DOT, CTL_SIG_S, CTL_SIG_SDOT, CTL_N_SIGNALS };
 
+/** n rounded up to an even count of doubles: arrays and rows of B that start at such
+ *  offsets from a 16-byte aligned block are 16-byte aligned. */
+#define CTL_EVEN(n) (((n) + 1u) & ~(size_t)1u)
+
+/** Tells the compiler that p is 16-byte aligned (GCC, Clang), so that vectorised loops
+ *  may use aligned memory operands; nothing for other compilers. */
+#if defined(__GNUC__)
+#define CTL_ALIGNED(p) __builtin_assume_aligned((p), 16)
+#else
+#define CTL_ALIGNED(p) (p)
+#endif
+
 /** Length of a message buffer: room for a sentence quoting a full text parameter. */
 #define CTL_MESSAGE_SIZE (2 * CTL_TEXT_SIZE + 256)
 
@@ -69,9 +81,10 @@ void ctl_basis_evaluate(CtlBasis *basis, const double *signals, double *out);
 /** H, G, q as scale * B, B = [[B_H, B_G], [B_G^T, B_q]] of size (n+1)^2 (adaptation.py). */
 typedef struct CtlEstimator {
     size_t n;
+    size_t ld;            /* row stride of B: CTL_EVEN(n + 1) */
     int law, ab2;
     double Gamma, L, nu, sigma_m, W_max, O_epsilon, h_Gamma, decay, weight;
-    double *B;            /* (n+1)^2, row-major */
+    double *B;            /* (n+1) rows of stride ld, row-major */
     double *z;            /* n+1 */
     double *W;            /* n+1: W_hat and the -1 of [W_hat; -1] */
     double *O_B;          /* n+1: O_B and a 0 */
@@ -84,11 +97,11 @@ typedef struct CtlEstimator {
     int O_B_ready;        /* O_B computed with this step's rank-one update */
 } CtlEstimator;
 
-/** x . y in four partial sums, vectorisable (adaptation.c). */
+/** x . y in four partial sums, vectorisable; x and y 16-byte aligned (adaptation.c). */
 double ctl_dot(const double *x, const double *y, size_t n);
 /** Doubles the estimator's arrays need for n rules. */
 size_t ctl_estimator_doubles(size_t n);
-/** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles). */
+/** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles, 16-byte aligned). */
 void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
 void ctl_estimator_reset(CtlEstimator *est, double W_initial);
 void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V);
@@ -109,7 +122,9 @@ struct CtlInstance {
     CtlBasis basis;
     CtlEstimator est;
     size_t n;
-    double *mem;                 /* one block: the estimator's arrays and the Phi rows */
+    double *block;               /* what alloc returned */
+    double *mem;                 /* block, 16-byte aligned: the estimator's arrays, then */
+    double *Phi_rows;            /* four rows of CTL_EVEN(n) for Phi and Phi_f: */
     double *Phi, *Phi_prev, *Phi_f, *Phi_f_prev;  /* the two pairs take turns */
     /* fixed by the first step */
     int configured;

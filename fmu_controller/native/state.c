@@ -58,18 +58,34 @@ static u64 fnv1a(const unsigned char *bytes, size_t n)
     &(inst)->est.lambda_min_H, &(inst)->est.W_norm, &(inst)->est.decay, &(inst)->est.weight, \
     &(inst)->est.h_Gamma }
 
-/* The arrays in their fixed order, with their lengths. */
-static size_t arrays(const CtlInstance *inst, double **ptr, size_t *len)
+/* Copy one array to (saving) or from the buffer at `at`; returns the position after it. */
+static unsigned char *transfer(double *array, size_t len, unsigned char *at, int saving)
+{
+    if (len != 0) {
+        if (saving)
+            memcpy(at, array, len * sizeof(double));
+        else
+            memcpy(array, at, len * sizeof(double));
+    }
+    return at + len * sizeof(double);
+}
+
+/* The arrays in their fixed order: the n + 1 rows of B (without the padding of their
+ * stride), then the vectors. */
+static unsigned char *transfer_arrays(CtlInstance *inst, unsigned char *at, int saving)
 {
     const size_t n = inst->n;
-    double *const p[] = {inst->est.B, inst->est.W, inst->est.O_B, inst->est.HO_B,
-                         inst->est.inc[0], inst->est.inc[1], inst->est.increment, inst->Phi,
-                         inst->Phi_f, inst->hist, (double *)inst->out};
-    const size_t l[] = {(n + 1) * (n + 1), n + 1, n + 1, n, n, n, n, n, n,
-                        inst->configured ? inst->hist_size : 0, CTL_N_OUTPUTS};
-    memcpy(ptr, p, sizeof p);
-    memcpy(len, l, sizeof l);
-    return sizeof l / sizeof l[0];
+    double *const vectors[] = {inst->est.W, inst->est.O_B, inst->est.HO_B, inst->est.inc[0],
+                               inst->est.inc[1], inst->est.increment, inst->Phi, inst->Phi_f,
+                               inst->hist, inst->out};
+    const size_t lengths[] = {n + 1, n + 1, n, n, n, n, n, n,
+                              inst->configured ? inst->hist_size : 0, CTL_N_OUTPUTS};
+    size_t i;
+    for (i = 0; i <= n; ++i)
+        at = transfer(inst->est.B + i * inst->est.ld, n + 1, at, saving);
+    for (i = 0; i < sizeof lengths / sizeof lengths[0]; ++i)
+        at = transfer(vectors[i], lengths[i], at, saving);
+    return at;
 }
 
 size_t ctl_state_size(const CtlInstance *inst)
@@ -84,8 +100,8 @@ size_t ctl_state_save(const CtlInstance *inst, void *buf, size_t size)
     unsigned char *out = (unsigned char *)buf, *at;
     const u64 version = CTL_STATE_VERSION;
     const size_t hist_size = inst && inst->configured ? inst->hist_size : 0;
-    double *scalars[N_SCALARS], *ptr[11];
-    size_t len[11], count, i;
+    double *scalars[N_SCALARS];
+    size_t i;
     u64 header[3], integers[N_INTEGERS], checksum;
     unsigned int version32 = (unsigned int)version;
     if (inst == NULL || buf == NULL || size < ctl_state_size(inst))
@@ -111,12 +127,7 @@ size_t ctl_state_save(const CtlInstance *inst, void *buf, size_t size)
     memcpy(at, integers, sizeof integers); at += sizeof integers;
     for (i = 0; i < N_SCALARS; ++i, at += 8)
         memcpy(at, scalars[i], 8);
-    count = arrays(inst, ptr, len);
-    for (i = 0; i < count; ++i) {
-        if (len[i])
-            memcpy(at, ptr[i], len[i] * sizeof(double));
-        at += len[i] * sizeof(double);
-    }
+    at = transfer_arrays((CtlInstance *)inst, at, 1); /* reads only, when saving */
     checksum = fnv1a(out, (size_t)(at - out));
     memcpy(at, &checksum, 8); at += 8;
     return (size_t)(at - out);
@@ -134,8 +145,8 @@ int ctl_state_load(CtlInstance *inst, const void *buf, size_t size)
     const unsigned char *in = (const unsigned char *)buf, *at;
     unsigned int version;
     u64 header[3], integers[N_INTEGERS], checksum;
-    double h, *scalars[N_SCALARS], *ptr[11], *hist = NULL;
-    size_t len[11], count, i;
+    double h, *scalars[N_SCALARS], *hist = NULL;
+    size_t i;
     char why[160];
     if (inst == NULL)
         return CTL_ERROR;
@@ -199,12 +210,7 @@ int ctl_state_load(CtlInstance *inst, const void *buf, size_t size)
     at = in + HEADER_BYTES + sizeof integers;
     for (i = 0; i < N_SCALARS; ++i, at += 8)
         memcpy(scalars[i], at, 8);
-    count = arrays(inst, ptr, len);
-    for (i = 0; i < count; ++i) {
-        if (len[i])
-            memcpy(ptr[i], at, len[i] * sizeof(double));
-        at += len[i] * sizeof(double);
-    }
+    (void)transfer_arrays(inst, (unsigned char *)at, 0); /* reads the buffer only */
     inst->message[0] = '\0';
     return CTL_OK;
 }

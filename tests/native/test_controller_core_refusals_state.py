@@ -204,6 +204,8 @@ def test_reset_returns_to_the_start(lib):
     initial_outputs, initial = core.outputs(), core.save()
     assert initial_outputs[6] == pytest.approx(16.0)  # W_norm = sqrt(64) * 2
     np.testing.assert_array_equal(initial_outputs[9:], 2.0)
-    drive(core, 0, 40)
+    drive(core, 0, 41)  # odd: the Phi rows are in their other turn
     lib.ctl_reset(core.handle)
     assert core.save() == initial
+    fresh = ctl_core.CCore(lib, {"W_hat_initial": 2.0})
+    np.testing.assert_array_equal(drive(core, 0, 30), drive(fresh, 0, 30))
