@@ -145,6 +145,22 @@ def test_every_output_matches_python_at_every_step(lib, case, seed, steps):
     assert_within_bound(out_c, out_py, values["ell"])
 
 
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+@pytest.mark.parametrize("compensation", [True, False])
+@pytest.mark.parametrize("law", ["ft", "emod", "sigma", "gradient", "frozen"])
+def test_every_law_with_and_without_compensation_matches(lib, law, compensation, integrator):
+    """Each law, delay compensation on and off, both integrators, on the same run (the
+    draws above cover them at random; this covers each for sure)."""
+    values = {"law": law, "delay_compensation": compensation, "integrator": integrator,
+              "U_max": 800.0 if integrator == "ab2" else 0.0, "pe_check_interval": 0.01,
+              "filter_hold": "zoh" if compensation and integrator == "euler" else "foh",
+              "W_hat_initial": 1.0 if law == "frozen" else 0.0}
+    out_c, out_py, diverged = run_both(lib, values, 1e-3, measurements(11, 500, 1e-3) * 2.0)
+    assert diverged is None
+    assert np.ptp(out_py[:, 9]) > 0.0 or law == "frozen"  # the weights moved
+    assert_within_bound(out_c, out_py, 1.0)
+
+
 def test_the_paper_configuration_runs_long_and_saturates(lib):
     """The default parameters over 3000 steps with a force limit that clips: the force
     command stays at +-U_max for a while in both, and every output is within the bound."""
