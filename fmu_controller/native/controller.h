@@ -31,6 +31,14 @@
 extern "C" {
 #endif
 
+/** Linkage of the API functions: nothing (exported) unless defined before this header.
+ *  An FMU build defines it as __attribute__((visibility("hidden"))) where the compiler
+ *  has it, so that its binary exports only the FMI functions and two FMUs in one process
+ *  never bind to each other's core. */
+#ifndef CTL_API
+#define CTL_API
+#endif
+
 /* --- sizes ------------------------------------------------------------------------ */
 /** Size of each text parameter buffer, including the terminating NUL. A buffer with no
  *  NUL in it means "the text was longer"; ctl_params_check reports it. */
@@ -102,6 +110,25 @@ typedef struct CtlParams {
     char integrator[CTL_TEXT_SIZE];
 } CtlParams;
 
+/** Types of the parameters, as in the Variable table. */
+typedef enum { CTL_REAL, CTL_INTEGER, CTL_BOOLEAN, CTL_STRING } CtlParamType;
+
+/** One field of CtlParams: its Variable-table name and type, and where it is. A REAL is a
+ *  double, an INTEGER or BOOLEAN an int (0/1), a STRING a char[CTL_TEXT_SIZE] (set it
+ *  with ctl_params_set_text). */
+typedef struct CtlParamField {
+    const char *name;
+    CtlParamType type;
+    size_t offset; /* offsetof(CtlParams, name) */
+} CtlParamField;
+
+/** Number of parameters (fields of CtlParams). */
+#define CTL_N_PARAMS 25
+
+/** Field i of CtlParams in the order of the Variable table's parameters; NULL for
+ *  i >= CTL_N_PARAMS. For glue that maps variables to fields by name or index. */
+CTL_API const CtlParamField *ctl_param_field(size_t i);
+
 /** Report function: called once per problem with one full sentence. */
 typedef void (*CtlReport)(void *ctx, const char *message);
 /** calloc-style allocation (zeroed memory), the shape of fmi2CallbackAllocateMemory. */
@@ -110,23 +137,23 @@ typedef void *(*CtlAlloc)(size_t n, size_t size);
 typedef void (*CtlFree)(void *p);
 
 /** Fill *p with the start values of the Variable table (the paper's section IV). */
-void ctl_params_default(CtlParams *p);
+CTL_API void ctl_params_default(CtlParams *p);
 
 /** Copy value into the text parameter called name ("law", "fls_inputs", "fls_centres",
  *  "fls_input_scaling", "filter_hold", "integrator"). Returns 0; -1 for an unknown name
  *  or a NULL argument (nothing changed); 1 if value is longer than CTL_TEXT_SIZE - 1
  *  characters (the buffer is then left without a NUL, which ctl_params_check reports). */
-int ctl_params_set_text(CtlParams *p, const char *name, const char *value);
+CTL_API int ctl_params_set_text(CtlParams *p, const char *name, const char *value);
 
 /** Check every parameter with the rules of ControllerParameters.validate() and of the
  *  slave (U_max >= 0, coupling_delay_steps >= 0, list syntax). Each problem is reported
  *  as one sentence naming the parameter, its value and its allowed range (report may be
  *  NULL: then nothing is reported). Returns the number of problems (0: usable). */
-int ctl_params_check(const CtlParams *p, CtlReport report, void *ctx);
+CTL_API int ctl_params_check(const CtlParams *p, CtlReport report, void *ctx);
 
 /** Number of fuzzy rules the parameters give (product of the centre counts), 0 if any
  *  parameter has a problem. */
-size_t ctl_params_n_rules(const CtlParams *p);
+CTL_API size_t ctl_params_n_rules(const CtlParams *p);
 
 /* --- instance ------------------------------------------------------------------------ */
 typedef struct CtlInstance CtlInstance;
@@ -135,18 +162,18 @@ typedef struct CtlInstance CtlInstance;
  *  reported) or memory is short (reported). alloc and dealloc may be NULL (then calloc
  *  and free); they are kept and used for every later allocation and release. The step
  *  size is fixed by the first ctl_step, as the Python slave builds its core then. */
-CtlInstance *ctl_create(const CtlParams *p, CtlAlloc alloc, CtlFree dealloc,
+CTL_API CtlInstance *ctl_create(const CtlParams *p, CtlAlloc alloc, CtlFree dealloc,
                         CtlReport report, void *ctx);
 
 /** Release the instance and everything it owns (NULL is allowed). */
-void ctl_free(CtlInstance *inst);
+CTL_API void ctl_free(CtlInstance *inst);
 
 /** Back to the state right after ctl_create: no step taken, step size not yet fixed,
  *  U = 0, filters 0, H = G = 0, W_hat = W_hat_initial, outputs at their initial values. */
-void ctl_reset(CtlInstance *inst);
+CTL_API void ctl_reset(CtlInstance *inst);
 
 /** Number of rules of the instance. */
-size_t ctl_n_rules(const CtlInstance *inst);
+CTL_API size_t ctl_n_rules(const CtlInstance *inst);
 
 /** Advance from t_k to t_k+1 with the measurements x1 [m], x2 [m/s], x2dot [m/s^2] at t_k
  *  held, over the step h [s]; what the slave's step does:
@@ -158,10 +185,10 @@ size_t ctl_n_rules(const CtlInstance *inst);
  *  - U or |O| not finite after the step: CTL_DISCARD (divergence), outputs held;
  *  - otherwise CTL_OK, and the outputs are those of this step.
  *  ctl_message tells why a step was not CTL_OK. */
-int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h);
+CTL_API int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h);
 
 /** Why the last ctl_step or ctl_state_load was not CTL_OK: one sentence ("" if it was). */
-const char *ctl_message(const CtlInstance *inst);
+CTL_API const char *ctl_message(const CtlInstance *inst);
 
 /** Write the CTL_N_OUTPUTS outputs, in the order of the Variable table's outputs:
  *   [0] actuator_force       U (23) for the step that starts now [N]
@@ -176,17 +203,17 @@ const char *ctl_message(const CtlInstance *inst);
  *   [9 + i] W_hat[i + 1]     i = 0..63 (0 for i >= n_rules)
  *  Before the first step: U = 0, W_norm = |W_hat(0)|, W_hat[i] = W_hat_initial, the rest
  *  0. After a step that was not CTL_OK they are held. */
-void ctl_outputs(const CtlInstance *inst, double *out);
+CTL_API void ctl_outputs(const CtlInstance *inst, double *out);
 
 /** Name of output i of ctl_outputs as in the Variable table ("actuator_force", ...,
  *  "W_hat[64]"), NULL for i >= CTL_N_OUTPUTS. */
-const char *ctl_output_name(size_t i);
+CTL_API const char *ctl_output_name(size_t i);
 
 /** The fixed step size [s], 0 before the first step. */
-double ctl_step_size(const CtlInstance *inst);
+CTL_API double ctl_step_size(const CtlInstance *inst);
 
 /** Copy all n_rules weights W_hat (of the core, also after a divergent step). */
-void ctl_weights(const CtlInstance *inst, double *out);
+CTL_API void ctl_weights(const CtlInstance *inst, double *out);
 
 /* --- state ----------------------------------------------------------------------------
  * The state is a byte buffer: a header (magic "FTSC", format version, total size, rule
@@ -196,18 +223,18 @@ void ctl_weights(const CtlInstance *inst, double *out);
 #define CTL_STATE_VERSION 1u
 
 /** Bytes ctl_state_save writes now (it depends on whether the step size is fixed). */
-size_t ctl_state_size(const CtlInstance *inst);
+CTL_API size_t ctl_state_size(const CtlInstance *inst);
 
 /** Write the state into buf, which has room for size bytes. Returns the bytes written,
  *  0 if size < ctl_state_size(inst). Changes nothing in the instance. */
-size_t ctl_state_save(const CtlInstance *inst, void *buf, size_t size);
+CTL_API size_t ctl_state_save(const CtlInstance *inst, void *buf, size_t size);
 
 /** Restore a state written by ctl_state_save of an instance with the same rule count.
  *  Returns CTL_OK, or CTL_ERROR and leaves the instance unchanged (ctl_message says why)
  *  for a buffer of the wrong size, magic, version, rule count or checksum, or if memory
  *  for another history length is short. Continuing after a load is bitwise identical to
  *  continuing the saved instance. */
-int ctl_state_load(CtlInstance *inst, const void *buf, size_t size);
+CTL_API int ctl_state_load(CtlInstance *inst, const void *buf, size_t size);
 
 #ifdef __cplusplus
 }

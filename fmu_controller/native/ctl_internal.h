@@ -8,6 +8,14 @@
 
 #include "controller.h"
 
+/* The functions shared between the files of the core are not exported from a shared
+ * library built of it (GCC, Clang on ELF and Mach-O). */
+#if defined(__GNUC__) && !defined(_WIN32)
+#define CTL_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define CTL_INTERNAL
+#endif
+
 /* Adaptive laws (parameters.py ADAPTIVE_LAWS). */
 enum { CTL_LAW_FT, CTL_LAW_EMOD, CTL_LAW_SIGMA, CTL_LAW_GRADIENT, CTL_LAW_FROZEN };
 
@@ -44,21 +52,24 @@ typedef struct CtlConfig {
 
 /** Check p, reporting each problem; if cfg is not NULL and there is none, fill it.
  *  Returns the number of problems (parameters.c). */
-int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *ctx);
+CTL_INTERNAL int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report,
+                                 void *ctx);
 
 /** Shortest "%.*g" text of v that reads back as v, as Python's repr (parameters.c). */
-void ctl_format_double(char *out, size_t size, double v);
+CTL_INTERNAL void ctl_format_double(char *out, size_t size, double v);
 
 /* --- filters.c ------------------------------------------------------------------------ */
 /** x_f,k = a x_f,k-1 + b0 u_k + b1 u_k-1: exact discretisation of 1/(kappa s + 1) (26). */
-void ctl_lowpass(double kappa, double h, int zoh, double *a, double *b0, double *b1);
+CTL_INTERNAL void ctl_lowpass(double kappa, double h, int zoh, double *a, double *b0,
+                              double *b1);
 /** decay = exp(-ell h), weight = (1 - exp(-ell h)) / ell of the forgetting in (28). */
-void ctl_forgetting(double ell, double h, double *decay, double *weight);
+CTL_INTERNAL void ctl_forgetting(double ell, double h, double *decay, double *weight);
 /** delay / h = whole + fraction, 0 <= fraction < 1, whole if within 1e-9 (split_delay).
  *  Returns 0, or -1 if the whole steps do not fit in a size_t. */
-int ctl_split_delay(double delay, double h, size_t *whole, double *fraction);
+CTL_INTERNAL int ctl_split_delay(double delay, double h, size_t *whole,
+                                 double *fraction);
 /** Python's round(): to nearest, ties to even. */
-double ctl_round_half_even(double x);
+CTL_INTERNAL double ctl_round_half_even(double x);
 
 /* --- fls.c ------------------------------------------------------------------------------ */
 typedef struct CtlBasis {
@@ -73,9 +84,10 @@ typedef struct CtlBasis {
     double factors[CTL_MAX_CENTRES];     /* one-dimensional factors of the last call */
 } CtlBasis;
 
-void ctl_basis_init(CtlBasis *basis, const CtlConfig *cfg, double width);
+CTL_INTERNAL void ctl_basis_init(CtlBasis *basis, const CtlConfig *cfg, double width);
 /** Phi (8) of the signals (x1, x2, x2dot, S, Sdot) into out[n_rules]. */
-void ctl_basis_evaluate(CtlBasis *basis, const double *signals, double *out);
+CTL_INTERNAL void ctl_basis_evaluate(CtlBasis *basis, const double *signals,
+                                     double *out);
 
 /* --- adaptation.c ------------------------------------------------------------------------ */
 /** H, G, q as scale * B, B = [[B_H, B_G], [B_G^T, B_q]] of size (n+1)^2 (adaptation.py). */
@@ -98,20 +110,24 @@ typedef struct CtlEstimator {
 } CtlEstimator;
 
 /** x . y in four partial sums, vectorisable; x and y 16-byte aligned (adaptation.c). */
-double ctl_dot(const double *x, const double *y, size_t n);
+CTL_INTERNAL double ctl_dot(const double *x, const double *y, size_t n);
 /** Doubles the estimator's arrays need for n rules. */
-size_t ctl_estimator_doubles(size_t n);
+CTL_INTERNAL size_t ctl_estimator_doubles(size_t n);
 /** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles, 16-byte aligned). */
-void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
-void ctl_estimator_reset(CtlEstimator *est, double W_initial);
-void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V);
-void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_before,
-                                       const double *Phi_f, double V, double V_before);
-void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
-void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
+CTL_INTERNAL void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
+CTL_INTERNAL void ctl_estimator_reset(CtlEstimator *est, double W_initial);
+CTL_INTERNAL void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f,
+                                           double V);
+CTL_INTERNAL void ctl_estimator_accumulate_midpoint(CtlEstimator *est,
+                                                    const double *Phi_f_before,
+                                                    const double *Phi_f, double V,
+                                                    double V_before);
+CTL_INTERNAL void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
+CTL_INTERNAL void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
 /** Smallest eigenvalue of the symmetric n x n matrix a (row-major, stride lda); work has
  *  n*n + 3n doubles (eigen.c). */
-double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work);
+CTL_INTERNAL double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda,
+                                             double *work);
 
 /* --- the instance (core.c, state.c) --------------------------------------------------- */
 struct CtlInstance {
@@ -143,6 +159,6 @@ struct CtlInstance {
 };
 
 /** Compensator delay split and history allocation for step h (core.c); 0 or -1. */
-int ctl_configure(CtlInstance *inst, double h);
+CTL_INTERNAL int ctl_configure(CtlInstance *inst, double h);
 
 #endif /* FTSC_CTL_INTERNAL_H */

@@ -20,6 +20,25 @@ static const char *const HOLDS[] = {"foh", "zoh"};
 static const char *const INTEGRATORS[] = {"ab2", "euler"};
 #define COUNT(a) (sizeof(a) / sizeof((a)[0]))
 
+#define FIELD(name, type) {#name, type, offsetof(CtlParams, name)}
+static const CtlParamField FIELDS[CTL_N_PARAMS] = {
+    FIELD(K, CTL_REAL), FIELD(Lambda, CTL_REAL), FIELD(k_s, CTL_REAL),
+    FIELD(kappa, CTL_REAL), FIELD(ell, CTL_REAL), FIELD(Gamma, CTL_REAL), FIELD(L, CTL_REAL),
+    FIELD(m_s_nominal, CTL_REAL), FIELD(tau_nominal, CTL_REAL),
+    FIELD(coupling_delay_steps, CTL_INTEGER), FIELD(law, CTL_STRING),
+    FIELD(delay_compensation, CTL_BOOLEAN), FIELD(nu, CTL_REAL), FIELD(sigma_m, CTL_REAL),
+    FIELD(fls_inputs, CTL_STRING), FIELD(fls_centres, CTL_STRING),
+    FIELD(fls_width, CTL_REAL), FIELD(fls_input_scaling, CTL_STRING),
+    FIELD(W_hat_initial, CTL_REAL), FIELD(W_max, CTL_REAL), FIELD(O_epsilon, CTL_REAL),
+    FIELD(U_max, CTL_REAL), FIELD(pe_check_interval, CTL_REAL),
+    FIELD(filter_hold, CTL_STRING), FIELD(integrator, CTL_STRING)};
+#undef FIELD
+
+const CtlParamField *ctl_param_field(size_t i)
+{
+    return i < CTL_N_PARAMS ? &FIELDS[i] : NULL;
+}
+
 static void set_text(char *dst, const char *src)
 {
     strncpy(dst, src, CTL_TEXT_SIZE - 1);

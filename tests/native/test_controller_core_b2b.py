@@ -211,6 +211,14 @@ def test_params_struct_is_the_variable_table(lib):
     its type, and ctl_params_default gives the table's start values."""
     kinds = {"Real": "double", "Integer": "int", "Boolean": "int", "String": "char"}
     assert [(kinds[v.type], v.name) for v in _PARAMETERS] == ctl_core.params_fields()
+    fields = [lib.ctl_param_field(i).contents for i in range(len(_PARAMETERS))]
+    assert not lib.ctl_param_field(len(_PARAMETERS))  # NULL past the end
+    types = ("Real", "Integer", "Boolean", "String")
+    assert [(f.name.decode(), types[f.type]) for f in fields] == [
+        (v.name, v.type) for v in _PARAMETERS]
+    assert [f.offset for f in fields] == [getattr(ctl_core.CtlParams, v.name).offset
+                                         for v in _PARAMETERS]
+    assert ctl_core.header_constant("CTL_N_PARAMS") == len(_PARAMETERS)
     p = ctl_core.c_params(lib, {})
     for v in _PARAMETERS:
         value = getattr(p, v.name)

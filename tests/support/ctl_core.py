@@ -58,6 +58,13 @@ def _params_struct() -> type[ctypes.Structure]:
 
 
 CtlParams = _params_struct()
+
+
+class ParamField(ctypes.Structure):
+    """``CtlParamField``: name, type (CTL_REAL, CTL_INTEGER, CTL_BOOLEAN, CTL_STRING = 0..3)
+    and offset of one field of CtlParams."""
+
+    _fields_ = [("name", ctypes.c_char_p), ("type", ctypes.c_int), ("offset", ctypes.c_size_t)]
 REPORT = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p)
 N_OUTPUTS = header_constant("CTL_N_OUTPUTS")
 
@@ -104,6 +111,7 @@ def load(path: Path) -> ctypes.CDLL:
     dp = ctypes.POINTER(ctypes.c_double)
     for name, res, args in (
             ("ctl_params_default", None, [P]),
+            ("ctl_param_field", ctypes.POINTER(ParamField), [sz]),
             ("ctl_params_set_text", ctypes.c_int, [P, ctypes.c_char_p, ctypes.c_char_p]),
             ("ctl_params_check", ctypes.c_int, [P, REPORT, vp]),
             ("ctl_params_n_rules", sz, [P]),
