@@ -18,6 +18,8 @@ import struct
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from support import ctl_core
 
 from fmu_controller.errors import ControllerConfigurationError
@@ -103,6 +105,50 @@ def test_defaults_and_lists_give_the_rule_counts(lib):
     assert rules({"fls_inputs": "S,Sdot", "fls_centres": "-1,0,1;-2,2",
                   "fls_input_scaling": "1"}) == 6
     assert rules({"K": -1.0}) == 0
+
+
+NUMBERS = st.sampled_from(("1", "-2.5", " 3e-1", "4 ", "+7", ".5", "-0", "2E1"))
+FAULTS = st.sampled_from(("", " ", "inf", "nan", "x", "1e", "0", "-1"))
+SIGNALS = ("x1", "x2", "x2dot", "S", "Sdot")
+
+
+@st.composite
+def list_texts(draw):
+    """fls_inputs, fls_centres and fls_input_scaling texts: mostly usable (spaces, one list
+    for all inputs or one per input, one scale for all), sometimes with one fault."""
+    def items(count, fault):
+        values = [draw(NUMBERS) for _ in range(count)]
+        if fault:
+            values.insert(draw(st.integers(0, count)), draw(FAULTS))
+        return ",".join(values)
+
+    names = list(draw(st.permutations(SIGNALS)))[:draw(st.integers(1, 3))]
+    fault = draw(st.integers(0, 9))  # 1-3: a fault in one of the three texts
+    if fault == 1:
+        names.append(draw(st.sampled_from(("q", "", names[0]))))
+    n = len(names)
+    inputs = ",".join(draw(st.sampled_from(("", " "))) + name for name in names)
+    sets = 1 if draw(st.booleans()) else draw(st.sampled_from((n, n, n + 1)))
+    centres = ";".join(items(draw(st.integers(1, 3)), fault == 2 and i == 0)
+                       for i in range(sets))
+    scaling = items(1 if draw(st.booleans()) else n, fault == 3)
+    return {"fls_inputs": inputs, "fls_centres": centres, "fls_input_scaling": scaling}
+
+
+@settings(max_examples=300, deadline=None)
+@given(values=list_texts())
+def test_the_list_parameters_are_read_as_the_slave_reads_them(lib, values):
+    """Random texts of the three list parameters: the C accepts exactly what the slave
+    accepts, and then finds the same number of rules."""
+    problems = ctl_core.c_problems(lib, values)
+    try:
+        py = ctl_core.PyCore(values)
+    except ControllerConfigurationError as refused:
+        assert problems, refused.problems
+        return
+    assert not problems
+    assert lib.ctl_params_n_rules(ctypes.byref(ctl_core.c_params(lib, values))) == (
+        py.slave.params.n_rules)
 
 
 # --- state ------------------------------------------------------------------------------
