@@ -33,7 +33,7 @@ size_t ctl_estimator_doubles(size_t n)
 {
     /* B, z, W, O_B; HO_B, two increments, increment; work; each at an even offset */
     return (n + 1) * CTL_EVEN(n + 1) + 3 * CTL_EVEN(n + 1) + 4 * CTL_EVEN(n)
-           + CTL_EVEN(n * n + 3 * n);
+           + (n + 3) * CTL_EVEN(n);
 }
 
 void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem)

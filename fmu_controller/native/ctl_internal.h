@@ -103,7 +103,7 @@ typedef struct CtlEstimator {
     double *HO_B;         /* n */
     double *inc[2];       /* Adams-Bashforth increments, rows that take turns */
     double *increment;    /* n */
-    double *work;         /* n*n + 3n for the eigenvalue solver */
+    double *work;         /* (n + 3) CTL_EVEN(n) for the eigenvalue solver */
     double scale, O_scale, O_norm, lambda_min_H, W_norm;
     unsigned long long updates;
     int O_B_ready;        /* O_B computed with this step's rank-one update */
@@ -125,7 +125,7 @@ CTL_INTERNAL void ctl_estimator_accumulate_midpoint(CtlEstimator *est,
 CTL_INTERNAL void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
 CTL_INTERNAL void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
 /** Smallest eigenvalue of the symmetric n x n matrix a (row-major, stride lda); work has
- *  n*n + 3n doubles (eigen.c). */
+ *  (n + 3) CTL_EVEN(n) doubles, 16-byte aligned (eigen.c). */
 CTL_INTERNAL double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda,
                                              double *work);
 

@@ -25,10 +25,12 @@ static void symmetric_times(const double *a, size_t n, size_t l, const double *r
                             double *restrict p)
 {
     size_t r, k;
+    u = CTL_ALIGNED(u);
+    p = CTL_ALIGNED(p);
     for (k = 0; k <= l; ++k)
         p[k] = 0.0;
     for (r = 0; r <= l; ++r) {
-        const double *restrict row = a + r * n;
+        const double *restrict row = CTL_ALIGNED(a + r * n);
         const double ur = u[r];
         double s0 = 0.0, s1 = 0.0;
         for (k = 0; k + 1 < r; k += 2) {
@@ -50,6 +52,9 @@ static void update_row(double *restrict row, double uj, double qj, const double 
                        const double *restrict u, size_t m)
 {
     size_t k;
+    row = CTL_ALIGNED(row);
+    q = CTL_ALIGNED(q);
+    u = CTL_ALIGNED(u);
     for (k = 0; k + 1 < m; k += 2) {
         row[k] -= uj * q[k] + qj * u[k];
         row[k + 1] -= uj * q[k + 1] + qj * u[k + 1];
@@ -58,17 +63,18 @@ static void update_row(double *restrict row, double uj, double qj, const double 
         row[k] -= uj * q[k] + qj * u[k];
 }
 
-/* Householder tridiagonalisation of the lower triangle of a (n x n, row-major, destroyed):
- * diagonal d[0..n-1], sub-diagonal e[1..n-1] (e[0] = 0); p has n doubles of room. The
+/* Householder tridiagonalisation of the lower triangle of a (n x n, row-major with the
+ * even stride ld, 16-byte aligned, destroyed): diagonal d[0..n-1], sub-diagonal e[1..n-1]
+ * (e[0] = 0); p (aligned) has n doubles of room. The
  * eigenvalue-only form of the classic tred2 algorithm: row i is reduced by the reflection
  * I - u u^T / h, and the block before it by A <- A - u q^T - q u^T, q = p - (u.p / 2h) u,
  * p = A u / h. */
-static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
+static void tridiagonalise(double *a, size_t n, size_t ld, double *d, double *e, double *p)
 {
     size_t i, j, k;
     for (i = n - 1; i > 0; --i) {
         const size_t l = i - 1;
-        double *ai = a + i * n;
+        double *ai = a + i * ld;
         double h = 0.0, scale = 0.0;
         for (k = 0; k <= l; ++k)
             scale += fabs(ai[k]);
@@ -85,7 +91,7 @@ static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
             e[i] = scale * g;
             h -= f * g;
             ai[l] = f - g; /* u = ai[0..l] */
-            symmetric_times(a, n, l, ai, p);
+            symmetric_times(a, ld, l, ai, p);
             f = 0.0;
             for (j = 0; j <= l; ++j) {
                 p[j] /= h;
@@ -95,12 +101,12 @@ static void tridiagonalise(double *a, size_t n, double *d, double *e, double *p)
             for (j = 0; j <= l; ++j)
                 p[j] -= hh * ai[j]; /* q */
             for (j = 0; j <= l; ++j) /* the rows j <= l are not row i */
-                update_row(a + j * n, ai[j], p[j], p, ai, j + 1);
+                update_row(a + j * ld, ai[j], p[j], p, ai, j + 1);
         }
     }
     e[0] = 0.0;
     for (i = 0; i < n; ++i)
-        d[i] = a[i * n + i];
+        d[i] = a[i * ld + i];
 }
 
 /* Sturm counts at PROBES points at once (independent chains, so the divisions overlap):
@@ -126,14 +132,15 @@ static void count_below(const double *d, const double *e2, size_t n, const doubl
 
 double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work)
 {
-    double *copy = work, *d = work + n * n, *e = d + n, *p = e + n;
+    const size_t ld = CTL_EVEN(n);
+    double *copy = work, *d = work + n * ld, *e = d + ld, *p = e + ld;
     double lo = HUGE_VAL, hi = -HUGE_VAL, tolerance;
     size_t i, step;
     if (n == 0)
         return 0.0;
     for (i = 0; i < n; ++i) /* the lower triangle */
-        memcpy(copy + i * n, a + i * lda, (i + 1) * sizeof(double));
-    tridiagonalise(copy, n, d, e, p);
+        memcpy(copy + i * ld, a + i * lda, (i + 1) * sizeof(double));
+    tridiagonalise(copy, n, ld, d, e, p);
     for (i = 0; i < n; ++i) { /* Gershgorin bounds of the spectrum */
         const double radius = fabs(e[i]) + (i + 1 < n ? fabs(e[i + 1]) : 0.0);
         if (!isfinite(d[i]) || !isfinite(radius))
