@@ -50,6 +50,29 @@ typedef struct CtlConfig {
     size_t n_rules;
 } CtlConfig;
 
+/** Problems found so far, and where they go. */
+typedef struct CtlProblems {
+    CtlReport report;
+    void *ctx;
+    int count;
+} CtlProblems;
+
+/** Count one problem and report it: one sentence, printf-formatted (parameters.c). */
+CTL_INTERNAL void ctl_problem(CtlProblems *pr, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/** The list parameters (parameter_lists.c): each fills its part of cfg and reports its
+ *  problems. Inputs: returns their number; centres: the number of centre sets, *ok = 0 on
+ *  a problem; scaling: 1 if usable. */
+CTL_INTERNAL size_t ctl_parse_inputs(CtlProblems *pr, const char *text, CtlConfig *cfg);
+CTL_INTERNAL size_t ctl_parse_centres(CtlProblems *pr, const char *text, size_t n_inputs,
+                                      CtlConfig *cfg, int *ok);
+CTL_INTERNAL int ctl_parse_scaling(CtlProblems *pr, const char *text, size_t n_inputs,
+                                   CtlConfig *cfg);
+
 /** Check p, reporting each problem; if cfg is not NULL and there is none, fill it.
  *  Returns the number of problems (parameters.c). */
 CTL_INTERNAL int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report,

@@ -3,9 +3,9 @@
  * the C counterpart of ControllerParameters.validate() (fmu_controller/parameters.py)
  * and of SuspensionController.controller_parameters() (the slave's parsing of the text
  * parameters, U_max >= 0 with 0 = off, coupling_delay_steps >= 0). Every problem is
- * reported as one sentence naming the parameter, its value and its allowed range.
+ * reported as one sentence naming the parameter, its value and its allowed range. The
+ * three list parameters are read in parameter_lists.c.
  */
-#include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -15,7 +15,6 @@
 #include "ctl_internal.h"
 
 static const char *const LAWS[] = {"ft", "emod", "sigma", "gradient", "frozen"};
-static const char *const SIGNALS[] = {"x1", "x2", "x2dot", "S", "Sdot"};
 static const char *const HOLDS[] = {"foh", "zoh"};
 static const char *const INTEGRATORS[] = {"ab2", "euler"};
 #define COUNT(a) (sizeof(a) / sizeof((a)[0]))
@@ -125,19 +124,7 @@ void ctl_format_double(char *out, size_t size, double v)
 }
 
 /* --- problems --------------------------------------------------------------------------- */
-typedef struct Problems {
-    CtlReport report;
-    void *ctx;
-    int count;
-} Problems;
-
-static void problem(Problems *pr, const char *format, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-
-static void problem(Problems *pr, const char *format, ...)
+void ctl_problem(CtlProblems *pr, const char *format, ...)
 {
     char message[CTL_MESSAGE_SIZE];
     va_list args;
@@ -150,28 +137,28 @@ static void problem(Problems *pr, const char *format, ...)
 }
 
 /* "Parameter name = value is out of range: meaning must be allowed." */
-static void check_number(Problems *pr, const char *name, double value, const char *meaning,
+static void check_number(CtlProblems *pr, const char *name, double value, const char *meaning,
                          int positive)
 {
     const int ok = isfinite(value) && (positive ? value > 0.0 : value >= 0.0);
     if (!ok) {
         char text[40];
         ctl_format_double(text, sizeof text, value);
-        problem(pr, "Parameter %s = %s is out of range: %s must be %s.", name, text, meaning,
+        ctl_problem(pr, "Parameter %s = %s is out of range: %s must be %s.", name, text, meaning,
                 positive ? "a finite number > 0" : "a finite number >= 0");
     }
 }
 
-static int terminated(Problems *pr, const char *name, const char *text)
+static int terminated(CtlProblems *pr, const char *name, const char *text)
 {
     if (memchr(text, '\0', CTL_TEXT_SIZE) != NULL)
         return 1;
-    problem(pr, "Parameter %s is longer than %d characters: this C build keeps at most that.",
+    ctl_problem(pr, "Parameter %s is longer than %d characters: this C build keeps at most that.",
             name, CTL_TEXT_SIZE - 1);
     return 0;
 }
 
-static int check_choice(Problems *pr, const char *name, const char *value,
+static int check_choice(CtlProblems *pr, const char *name, const char *value,
                         const char *const *choices, size_t n, const char *meaning)
 {
     char listed[128] = "";
@@ -184,211 +171,9 @@ static int check_choice(Problems *pr, const char *name, const char *value,
         strcat(listed, choices[i]);
         strcat(listed, "'");
     }
-    problem(pr, "Parameter %s = '%s' is unknown: %s must be one of %s.", name, value, meaning,
+    ctl_problem(pr, "Parameter %s = '%s' is unknown: %s must be one of %s.", name, value, meaning,
             listed);
     return -1;
-}
-
-/* --- lists ------------------------------------------------------------------------------ */
-static int is_blank(const char *begin, const char *end)
-{
-    for (; begin < end; ++begin)
-        if (!isspace((unsigned char)*begin))
-            return 0;
-    return 1;
-}
-
-/* float() of the text [begin, end): decimal, inf, infinity, nan, with surrounding blanks. */
-static int parse_float(const char *begin, const char *end, double *value)
-{
-    char buffer[CTL_TEXT_SIZE];
-    char *stop;
-    size_t i, n;
-    while (begin < end && isspace((unsigned char)*begin)) ++begin;
-    while (end > begin && isspace((unsigned char)end[-1])) --end;
-    n = (size_t)(end - begin);
-    if (n == 0 || n >= sizeof buffer)
-        return -1;
-    for (i = 0; i < n; ++i) /* strtod also reads hexadecimal and nan(...), float() not */
-        if (strchr("xX(", begin[i]) != NULL)
-            return -1;
-    memcpy(buffer, begin, n);
-    buffer[n] = '\0';
-    *value = strtod(buffer, &stop);
-    return *stop == '\0' ? 0 : -1;
-}
-
-/* The comma-separated numbers of [begin, end) (the slave's _floats); empty items are
- * skipped. Returns the count, or -1 if an item is not a number. */
-static int parse_floats(const char *begin, const char *end, double *values, size_t room,
-                        size_t *count)
-{
-    *count = 0;
-    while (begin <= end) {
-        const char *comma = memchr(begin, ',', (size_t)(end - begin));
-        const char *item_end = comma ? comma : end;
-        if (!is_blank(begin, item_end)) {
-            double v;
-            if (parse_float(begin, item_end, &v) != 0)
-                return -1;
-            if (*count < room)
-                values[*count] = v;
-            *count += 1;
-        }
-        if (!comma)
-            break;
-        begin = comma + 1;
-    }
-    return 0;
-}
-
-static size_t parse_inputs(Problems *pr, const char *text, CtlConfig *cfg)
-{
-    const char *allowed = "{x1, x2, x2dot, S, Sdot}";
-    const char *begin = text;
-    size_t n = 0, i, j;
-    int unknown = 0, repeated = 0;
-    char unknown_names[CTL_TEXT_SIZE + 8] = "";
-    for (;;) {
-        const char *comma = strchr(begin, ',');
-        const char *end = comma ? comma : begin + strlen(begin);
-        while (begin < end && isspace((unsigned char)*begin)) ++begin;
-        while (end > begin && isspace((unsigned char)end[-1])) --end;
-        if (end > begin) {
-            int signal = -1;
-            for (j = 0; j < COUNT(SIGNALS); ++j)
-                if (strlen(SIGNALS[j]) == (size_t)(end - begin)
-                    && strncmp(SIGNALS[j], begin, (size_t)(end - begin)) == 0)
-                    signal = (int)j;
-            if (signal < 0) {
-                size_t used = strlen(unknown_names);
-                snprintf(unknown_names + used, sizeof unknown_names - used, "%s'%.*s'",
-                         unknown ? ", " : "", (int)(end - begin), begin);
-                unknown = 1;
-            }
-            for (i = 0; i < n && i < CTL_MAX_INPUTS; ++i)
-                if (signal >= 0 && cfg->signal[i] == signal)
-                    repeated = 1;
-            if (n < CTL_MAX_INPUTS)
-                cfg->signal[n] = signal;
-            ++n;
-        }
-        if (!comma)
-            break;
-        begin = comma + 1;
-    }
-    if (n == 0)
-        problem(pr, "Parameter fls_inputs = '%s' is invalid: it must be a non-empty list of "
-                "signal names from %s.", text, allowed);
-    if (unknown)
-        problem(pr, "Parameter fls_inputs = '%s' names unknown signals [%s]: allowed names "
-                "are %s.", text, unknown_names, allowed);
-    if (repeated)
-        problem(pr, "Parameter fls_inputs = '%s' repeats a signal: each signal may feed the "
-                "fuzzy basis once.", text);
-    return n;
-}
-
-/* fls_centres: one list, or one per input separated by ';'. Returns the number of sets. */
-static size_t parse_centres(Problems *pr, const char *text, size_t n_inputs, CtlConfig *cfg,
-                            int *ok)
-{
-    const char *begin = text, *end_all = text + strlen(text);
-    size_t sets = 0, total = 0, i;
-    int finite = 1;
-    *ok = 1;
-    for (;;) {
-        const char *semicolon = strchr(begin, ';');
-        const char *end = semicolon ? semicolon : end_all;
-        if (!is_blank(begin, end)) {
-            size_t count;
-            const size_t room = total < CTL_MAX_CENTRES ? CTL_MAX_CENTRES - total : 0;
-            if (parse_floats(begin, end, cfg->centres + total, room, &count) != 0) {
-                problem(pr, "Parameter fls_centres = '%.*s' is not a comma-separated list "
-                        "of numbers.", (int)(end - begin), begin);
-                *ok = 0;
-            } else if (count == 0) {
-                problem(pr, "Parameter fls_centres = '%.*s' is empty.", (int)(end - begin),
-                        begin);
-                *ok = 0;
-            }
-            if (sets < CTL_MAX_INPUTS)
-                cfg->n_centres[sets] = count;
-            total += count;
-            ++sets;
-        }
-        if (!semicolon)
-            break;
-        begin = semicolon + 1;
-    }
-    if (!*ok)
-        return 0;
-    if (sets == 1 && n_inputs != 1) { /* one list for every input */
-        const size_t m = cfg->n_centres[0];
-        for (i = 1; i < n_inputs && i < CTL_MAX_INPUTS && (i + 1) * m <= CTL_MAX_CENTRES; ++i) {
-            memcpy(cfg->centres + i * m, cfg->centres, m * sizeof(double));
-            cfg->n_centres[i] = m;
-        }
-        sets = n_inputs;
-        total = m * n_inputs;
-    }
-    if (total > CTL_MAX_CENTRES) {
-        problem(pr, "Parameter fls_centres = '%s' has %lu centres in all: this C build takes "
-                "at most %d.", text, (unsigned long)total, CTL_MAX_CENTRES);
-        *ok = 0;
-        return sets;
-    }
-    for (i = 0; i < total; ++i)
-        if (!isfinite(cfg->centres[i]))
-            finite = 0;
-    if (sets == 0)
-        problem(pr, "Parameter fls_centres = '%s' is mis-shaped: it must be a non-empty list "
-                "with one non-empty list of centres per input.", text);
-    if (!finite)
-        problem(pr, "Parameter fls_centres = '%s' contains non-finite or non-numeric values: "
-                "every centre must be a finite number.", text);
-    if (sets != 0 && n_inputs != 0 && sets != n_inputs)
-        problem(pr, "Parameter fls_centres = '%s' has %lu centre sets: it must have one per "
-                "FLS input, i.e. %lu.", text, (unsigned long)sets, (unsigned long)n_inputs);
-    *ok = sets != 0 && finite && (n_inputs == 0 || sets == n_inputs);
-    return sets;
-}
-
-static int parse_scaling(Problems *pr, const char *text, size_t n_inputs, CtlConfig *cfg)
-{
-    double values[CTL_MAX_INPUTS + 1];
-    size_t count, i;
-    int ok = 1;
-    if (parse_floats(text, text + strlen(text), values, COUNT(values), &count) != 0) {
-        problem(pr, "Parameter fls_input_scaling = '%s' is not a comma-separated list of "
-                "numbers.", text);
-        return 0;
-    }
-    if (count == 0) {
-        problem(pr, "Parameter fls_input_scaling = '%s' is empty.", text);
-        return 0;
-    }
-    for (i = 0; i < count && i < COUNT(values); ++i)
-        if (!(isfinite(values[i]) && values[i] > 0.0))
-            ok = 0;
-    if (!ok) {
-        problem(pr, "Parameter fls_input_scaling = '%s' is invalid: it must be a list of "
-                "finite numbers > 0.", text);
-        return 0;
-    }
-    if (count == 1) { /* one value for every input */
-        for (i = 0; i < CTL_MAX_INPUTS; ++i)
-            cfg->scaling[i] = values[0];
-        count = n_inputs;
-    } else if (count <= CTL_MAX_INPUTS) {
-        memcpy(cfg->scaling, values, count * sizeof(double));
-    }
-    if (n_inputs != 0 && count != n_inputs) {
-        problem(pr, "Parameter fls_input_scaling = '%s' has %lu entries: it must have one per "
-                "FLS input, i.e. %lu.", text, (unsigned long)count, (unsigned long)n_inputs);
-        return 0;
-    }
-    return 1;
 }
 
 int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *ctx)
@@ -412,7 +197,7 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
         {"tau_nominal", offsetof(CtlParams, tau_nominal), "the nominal input delay [s]", 0},
     };
     CtlConfig local;
-    Problems pr;
+    CtlProblems pr;
     size_t i, n_inputs = 0, n_sets = 0;
     int centres_ok = 0, scaling_ok = 0, law = -1, hold = -1, integrator = -1;
     char text[40], text2[40];
@@ -423,15 +208,15 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
     pr.ctx = ctx;
     pr.count = 0;
     if (p == NULL) {
-        problem(&pr, "The controller parameters are missing (NULL).");
+        ctl_problem(&pr, "The controller parameters are missing (NULL).");
         return pr.count;
     }
     if (p->coupling_delay_steps < 0)
-        problem(&pr, "Parameter coupling_delay_steps = %d is out of range: it must be an "
+        ctl_problem(&pr, "Parameter coupling_delay_steps = %d is out of range: it must be an "
                 "integer >= 0.", p->coupling_delay_steps);
     if (!(p->U_max >= 0.0)) {
         ctl_format_double(text, sizeof text, p->U_max);
-        problem(&pr, "Parameter U_max = %s is out of range: the force limit must be >= 0 N "
+        ctl_problem(&pr, "Parameter U_max = %s is out of range: the force limit must be >= 0 N "
                 "(0 switches it off).", text);
     }
     for (i = 0; i < COUNT(NUMBERS); ++i)
@@ -440,7 +225,7 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
                      NUMBERS[i].meaning, NUMBERS[i].positive);
     if (!(p->W_max > 0.0)) {
         ctl_format_double(text, sizeof text, p->W_max);
-        problem(&pr, "Parameter W_max = %s is out of range: the projection radius [m/s^3] "
+        ctl_problem(&pr, "Parameter W_max = %s is out of range: the projection radius [m/s^3] "
                 "must be a number > 0 (inf switches it off).", text);
     }
     if (terminated(&pr, "law", p->law))
@@ -453,11 +238,11 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
                                   COUNT(INTEGRATORS),
                                   "the discretisation of (23), (28) and (31)");
     if (terminated(&pr, "fls_inputs", p->fls_inputs))
-        n_inputs = parse_inputs(&pr, p->fls_inputs, cfg);
+        n_inputs = ctl_parse_inputs(&pr, p->fls_inputs, cfg);
     if (terminated(&pr, "fls_centres", p->fls_centres))
-        n_sets = parse_centres(&pr, p->fls_centres, n_inputs, cfg, &centres_ok);
+        n_sets = ctl_parse_centres(&pr, p->fls_centres, n_inputs, cfg, &centres_ok);
     if (terminated(&pr, "fls_input_scaling", p->fls_input_scaling))
-        scaling_ok = parse_scaling(&pr, p->fls_input_scaling, n_inputs, cfg);
+        scaling_ok = ctl_parse_scaling(&pr, p->fls_input_scaling, n_inputs, cfg);
     cfg->n_rules = 0;
     if (centres_ok && n_sets <= CTL_MAX_INPUTS) {
         double rules = 1.0;
@@ -465,7 +250,7 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
             rules *= (double)cfg->n_centres[i];
         if (rules > CTL_MAX_RULES) {
             ctl_format_double(text, sizeof text, rules);
-            problem(&pr, "Parameter fls_centres = '%s' gives %.0f rules: this C build takes "
+            ctl_problem(&pr, "Parameter fls_centres = '%s' gives %.0f rules: this C build takes "
                     "at most %d.", p->fls_centres, rules, CTL_MAX_RULES);
             centres_ok = 0;
         } else {
@@ -474,7 +259,7 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
     }
     if (!isfinite(p->W_hat_initial)) {
         ctl_format_double(text, sizeof text, p->W_hat_initial);
-        problem(&pr, "Parameter W_hat_initial = %s is not finite: every initial weight must "
+        ctl_problem(&pr, "Parameter W_hat_initial = %s is not finite: every initial weight must "
                 "be a finite number [m/s^3].", text);
     } else if (centres_ok) {
         double sum = 0.0, norm;
@@ -483,7 +268,7 @@ int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *
         norm = sqrt(sum);
         if (norm > p->W_max) {
             ctl_format_double(text2, sizeof text2, p->W_max);
-            problem(&pr, "Parameter W_hat_initial has norm %.6g: it must lie in the "
+            ctl_problem(&pr, "Parameter W_hat_initial has norm %.6g: it must lie in the "
                     "projection ball, norm <= W_max = %s.", norm, text2);
         }
     }
