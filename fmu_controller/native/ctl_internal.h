@@ -8,11 +8,31 @@
 
 #include "controller.h"
 
+/* The functions shared between the files of the core are not exported from a shared
+ * library built of it (GCC, Clang on ELF and Mach-O). */
+#if defined(__GNUC__) && !defined(_WIN32)
+#define CTL_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define CTL_INTERNAL
+#endif
+
 /* Adaptive laws (parameters.py ADAPTIVE_LAWS). */
 enum { CTL_LAW_FT, CTL_LAW_EMOD, CTL_LAW_SIGMA, CTL_LAW_GRADIENT, CTL_LAW_FROZEN };
 
 /* FLS input signals, in the order of parameters.py FLS_INPUT_SIGNALS. */
 enum { CTL_SIG_X1, CTL_SIG_X2, CTL_SIG_X2DOT, CTL_SIG_S, CTL_SIG_SDOT, CTL_N_SIGNALS };
+
+/** n rounded up to an even count of doubles: arrays and rows of B that start at such
+ *  offsets from a 16-byte aligned block are 16-byte aligned. */
+#define CTL_EVEN(n) (((n) + 1u) & ~(size_t)1u)
+
+/** Tells the compiler that p is 16-byte aligned (GCC, Clang), so that vectorised loops
+ *  may use aligned memory operands; nothing for other compilers. */
+#if defined(__GNUC__)
+#define CTL_ALIGNED(p) __builtin_assume_aligned((p), 16)
+#else
+#define CTL_ALIGNED(p) (p)
+#endif
 
 /** Length of a message buffer: room for a sentence quoting a full text parameter. */
 #define CTL_MESSAGE_SIZE (2 * CTL_TEXT_SIZE + 256)
@@ -30,23 +50,49 @@ typedef struct CtlConfig {
     size_t n_rules;
 } CtlConfig;
 
+/** Problems found so far, and where they go. */
+typedef struct CtlProblems {
+    CtlReport report;
+    void *ctx;
+    int count;
+} CtlProblems;
+
+/** Count one problem and report it: one sentence, printf-formatted (parameters.c). */
+CTL_INTERNAL void ctl_problem(CtlProblems *pr, const char *format, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+/** The list parameters (parameter_lists.c): each fills its part of cfg and reports its
+ *  problems. Inputs: returns their number; centres: the number of centre sets, *ok = 0 on
+ *  a problem; scaling: 1 if usable. */
+CTL_INTERNAL size_t ctl_parse_inputs(CtlProblems *pr, const char *text, CtlConfig *cfg);
+CTL_INTERNAL size_t ctl_parse_centres(CtlProblems *pr, const char *text, size_t n_inputs,
+                                      CtlConfig *cfg, int *ok);
+CTL_INTERNAL int ctl_parse_scaling(CtlProblems *pr, const char *text, size_t n_inputs,
+                                   CtlConfig *cfg);
+
 /** Check p, reporting each problem; if cfg is not NULL and there is none, fill it.
  *  Returns the number of problems (parameters.c). */
-int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report, void *ctx);
+CTL_INTERNAL int ctl_check_parse(const CtlParams *p, CtlConfig *cfg, CtlReport report,
+                                 void *ctx);
 
 /** Shortest "%.*g" text of v that reads back as v, as Python's repr (parameters.c). */
-void ctl_format_double(char *out, size_t size, double v);
+CTL_INTERNAL void ctl_format_double(char *out, size_t size, double v);
 
 /* --- filters.c ------------------------------------------------------------------------ */
 /** x_f,k = a x_f,k-1 + b0 u_k + b1 u_k-1: exact discretisation of 1/(kappa s + 1) (26). */
-void ctl_lowpass(double kappa, double h, int zoh, double *a, double *b0, double *b1);
+CTL_INTERNAL void ctl_lowpass(double kappa, double h, int zoh, double *a, double *b0,
+                              double *b1);
 /** decay = exp(-ell h), weight = (1 - exp(-ell h)) / ell of the forgetting in (28). */
-void ctl_forgetting(double ell, double h, double *decay, double *weight);
+CTL_INTERNAL void ctl_forgetting(double ell, double h, double *decay, double *weight);
 /** delay / h = whole + fraction, 0 <= fraction < 1, whole if within 1e-9 (split_delay).
  *  Returns 0, or -1 if the whole steps do not fit in a size_t. */
-int ctl_split_delay(double delay, double h, size_t *whole, double *fraction);
+CTL_INTERNAL int ctl_split_delay(double delay, double h, size_t *whole,
+                                 double *fraction);
 /** Python's round(): to nearest, ties to even. */
-double ctl_round_half_even(double x);
+CTL_INTERNAL double ctl_round_half_even(double x);
 
 /* --- fls.c ------------------------------------------------------------------------------ */
 typedef struct CtlBasis {
@@ -61,41 +107,50 @@ typedef struct CtlBasis {
     double factors[CTL_MAX_CENTRES];     /* one-dimensional factors of the last call */
 } CtlBasis;
 
-void ctl_basis_init(CtlBasis *basis, const CtlConfig *cfg, double width);
+CTL_INTERNAL void ctl_basis_init(CtlBasis *basis, const CtlConfig *cfg, double width);
 /** Phi (8) of the signals (x1, x2, x2dot, S, Sdot) into out[n_rules]. */
-void ctl_basis_evaluate(CtlBasis *basis, const double *signals, double *out);
+CTL_INTERNAL void ctl_basis_evaluate(CtlBasis *basis, const double *signals,
+                                     double *out);
 
 /* --- adaptation.c ------------------------------------------------------------------------ */
 /** H, G, q as scale * B, B = [[B_H, B_G], [B_G^T, B_q]] of size (n+1)^2 (adaptation.py). */
 typedef struct CtlEstimator {
     size_t n;
+    size_t ld;            /* row stride of B: CTL_EVEN(n + 1) */
     int law, ab2;
     double Gamma, L, nu, sigma_m, W_max, O_epsilon, h_Gamma, decay, weight;
-    double *B;            /* (n+1)^2, row-major */
+    double *B;            /* (n+1) rows of stride ld, row-major */
     double *z;            /* n+1 */
     double *W;            /* n+1: W_hat and the -1 of [W_hat; -1] */
     double *O_B;          /* n+1: O_B and a 0 */
     double *HO_B;         /* n */
     double *inc[2];       /* Adams-Bashforth increments, rows that take turns */
     double *increment;    /* n */
-    double *work;         /* n*n + 2n for the eigenvalue solver */
+    double *work;         /* (n + 3) CTL_EVEN(n) for the eigenvalue solver */
     double scale, O_scale, O_norm, lambda_min_H, W_norm;
     unsigned long long updates;
+    int O_B_ready;        /* O_B computed with this step's rank-one update */
 } CtlEstimator;
 
+/** x . y in four partial sums, vectorisable; x and y 16-byte aligned (adaptation.c). */
+CTL_INTERNAL double ctl_dot(const double *x, const double *y, size_t n);
 /** Doubles the estimator's arrays need for n rules. */
-size_t ctl_estimator_doubles(size_t n);
-/** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles). */
-void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
-void ctl_estimator_reset(CtlEstimator *est, double W_initial);
-void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f, double V);
-void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_before,
-                                       const double *Phi_f, double V, double V_before);
-void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
-void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
+CTL_INTERNAL size_t ctl_estimator_doubles(size_t n);
+/** Point the arrays into mem (ctl_estimator_doubles(n) zeroed doubles, 16-byte aligned). */
+CTL_INTERNAL void ctl_estimator_bind(CtlEstimator *est, size_t n, double *mem);
+CTL_INTERNAL void ctl_estimator_reset(CtlEstimator *est, double W_initial);
+CTL_INTERNAL void ctl_estimator_accumulate(CtlEstimator *est, const double *Phi_f,
+                                           double V);
+CTL_INTERNAL void ctl_estimator_accumulate_midpoint(CtlEstimator *est,
+                                                    const double *Phi_f_before,
+                                                    const double *Phi_f, double V,
+                                                    double V_before);
+CTL_INTERNAL void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r);
+CTL_INTERNAL void ctl_estimator_refresh_lambda_min(CtlEstimator *est);
 /** Smallest eigenvalue of the symmetric n x n matrix a (row-major, stride lda); work has
- *  n*n + 2n doubles (eigen.c). */
-double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work);
+ *  (n + 3) CTL_EVEN(n) doubles, 16-byte aligned (eigen.c). */
+CTL_INTERNAL double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda,
+                                             double *work);
 
 /* --- the instance (core.c, state.c) --------------------------------------------------- */
 struct CtlInstance {
@@ -106,7 +161,9 @@ struct CtlInstance {
     CtlBasis basis;
     CtlEstimator est;
     size_t n;
-    double *mem;                 /* one block: the estimator's arrays and the Phi rows */
+    double *block;               /* what alloc returned */
+    double *mem;                 /* block, 16-byte aligned: the estimator's arrays, then */
+    double *Phi_rows;            /* four rows of CTL_EVEN(n) for Phi and Phi_f: */
     double *Phi, *Phi_prev, *Phi_f, *Phi_f_prev;  /* the two pairs take turns */
     /* fixed by the first step */
     int configured;
@@ -125,6 +182,6 @@ struct CtlInstance {
 };
 
 /** Compensator delay split and history allocation for step h (core.c); 0 or -1. */
-int ctl_configure(CtlInstance *inst, double h);
+CTL_INTERNAL int ctl_configure(CtlInstance *inst, double h);
 
 #endif /* FTSC_CTL_INTERNAL_H */

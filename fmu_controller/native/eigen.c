@@ -16,93 +16,131 @@
 
 #include "ctl_internal.h"
 
-/** Bisection steps at most (about 53 are needed to reach the tolerance). */
-#define BISECTION_STEPS 200
+/** Multisection passes at most (about 23 reach the tolerance). */
+#define BISECTION_STEPS 100
 
-/* Householder tridiagonalisation of the lower triangle of a (n x n, row-major, destroyed):
- * diagonal d[0..n-1], sub-diagonal e[1..n-1] (e[0] = 0). The eigenvalue-only form of the
- * classic tred2 algorithm. */
-static void tridiagonalise(double *a, size_t n, double *d, double *e)
+/* p[0..l] = A u for the symmetric leading block of a (lower triangle, row-major, stride n):
+ * one pass over the rows, each element used twice (as A[r][k] and as A[k][r]). */
+static void symmetric_times(const double *a, size_t n, size_t l, const double *restrict u,
+                            double *restrict p)
+{
+    size_t r, k;
+    u = CTL_ALIGNED(u);
+    p = CTL_ALIGNED(p);
+    for (k = 0; k <= l; ++k)
+        p[k] = 0.0;
+    for (r = 0; r <= l; ++r) {
+        const double *restrict row = CTL_ALIGNED(a + r * n);
+        const double ur = u[r];
+        double s0 = 0.0, s1 = 0.0;
+        for (k = 0; k + 1 < r; k += 2) {
+            s0 += row[k] * u[k];
+            s1 += row[k + 1] * u[k + 1];
+            p[k] += row[k] * ur;
+            p[k + 1] += row[k + 1] * ur;
+        }
+        for (; k < r; ++k) {
+            s0 += row[k] * u[k];
+            p[k] += row[k] * ur;
+        }
+        p[r] += (s0 + s1) + row[r] * ur;
+    }
+}
+
+/* row[0..m-1] -= uj q + qj u, in pairs (vectorisable) */
+static void update_row(double *restrict row, double uj, double qj, const double *restrict q,
+                       const double *restrict u, size_t m)
+{
+    size_t k;
+    row = CTL_ALIGNED(row);
+    q = CTL_ALIGNED(q);
+    u = CTL_ALIGNED(u);
+    for (k = 0; k + 1 < m; k += 2) {
+        row[k] -= uj * q[k] + qj * u[k];
+        row[k + 1] -= uj * q[k + 1] + qj * u[k + 1];
+    }
+    for (; k < m; ++k)
+        row[k] -= uj * q[k] + qj * u[k];
+}
+
+/* Householder tridiagonalisation of the lower triangle of a (n x n, row-major with the
+ * even stride ld, 16-byte aligned, destroyed): diagonal d[0..n-1], sub-diagonal e[1..n-1]
+ * (e[0] = 0); p (aligned) has n doubles of room. The
+ * eigenvalue-only form of the classic tred2 algorithm: row i is reduced by the reflection
+ * I - u u^T / h, and the block before it by A <- A - u q^T - q u^T, q = p - (u.p / 2h) u,
+ * p = A u / h. */
+static void tridiagonalise(double *a, size_t n, size_t ld, double *d, double *e, double *p)
 {
     size_t i, j, k;
     for (i = n - 1; i > 0; --i) {
         const size_t l = i - 1;
-        double *ai = a + i * n;
-        double h = 0.0;
-        if (l > 0) {
-            double scale = 0.0;
-            for (k = 0; k <= l; ++k)
-                scale += fabs(ai[k]);
-            if (scale == 0.0) {
-                e[i] = ai[l];
-            } else {
-                double f, g, hh;
-                for (k = 0; k <= l; ++k) {
-                    ai[k] /= scale;
-                    h += ai[k] * ai[k];
-                }
-                f = ai[l];
-                g = f >= 0.0 ? -sqrt(h) : sqrt(h);
-                e[i] = scale * g;
-                h -= f * g;
-                ai[l] = f - g;
-                f = 0.0;
-                for (j = 0; j <= l; ++j) { /* p = A u / h, into e[0..l] */
-                    const double *aj = a + j * n;
-                    g = 0.0;
-                    for (k = 0; k <= j; ++k)
-                        g += aj[k] * ai[k];
-                    for (k = j + 1; k <= l; ++k)
-                        g += a[k * n + j] * ai[k];
-                    e[j] = g / h;
-                    f += e[j] * ai[j];
-                }
-                hh = f / (h + h);
-                for (j = 0; j <= l; ++j) { /* A -= u q^T + q u^T, q = p - hh u */
-                    double *aj = a + j * n;
-                    f = ai[j];
-                    e[j] = g = e[j] - hh * f;
-                    for (k = 0; k <= j; ++k)
-                        aj[k] -= f * e[k] + g * ai[k];
-                }
-            }
-        } else {
+        double *ai = a + i * ld;
+        double h = 0.0, scale = 0.0;
+        for (k = 0; k <= l; ++k)
+            scale += fabs(ai[k]);
+        if (l == 0 || scale == 0.0) {
             e[i] = ai[l];
+        } else {
+            double f, g, hh;
+            for (k = 0; k <= l; ++k) {
+                ai[k] /= scale;
+                h += ai[k] * ai[k];
+            }
+            f = ai[l];
+            g = f >= 0.0 ? -sqrt(h) : sqrt(h);
+            e[i] = scale * g;
+            h -= f * g;
+            ai[l] = f - g; /* u = ai[0..l] */
+            symmetric_times(a, ld, l, ai, p);
+            f = 0.0;
+            for (j = 0; j <= l; ++j) {
+                p[j] /= h;
+                f += p[j] * ai[j];
+            }
+            hh = f / (h + h);
+            for (j = 0; j <= l; ++j)
+                p[j] -= hh * ai[j]; /* q */
+            for (j = 0; j <= l; ++j) /* the rows j <= l are not row i */
+                update_row(a + j * ld, ai[j], p[j], p, ai, j + 1);
         }
-        d[i] = h;
     }
     e[0] = 0.0;
     for (i = 0; i < n; ++i)
-        d[i] = a[i * n + i];
+        d[i] = a[i * ld + i];
 }
 
-/* Number of eigenvalues of the tridiagonal (d, e) below x. */
-static size_t count_below(const double *d, const double *e, size_t n, double x)
+/* Sturm counts at PROBES points at once (independent chains, so the divisions overlap):
+ * count[m] = the number of eigenvalues of the tridiagonal (d, e2 = e^2) below x[m], the
+ * negative pivots of the LDL^T factorisation of T - x[m] I. */
+#define PROBES 4
+static void count_below(const double *d, const double *e2, size_t n, const double *x,
+                        size_t *count)
 {
-    size_t i, count = 0;
-    double q = d[0] - x;
-    if (q < 0.0)
-        ++count;
-    for (i = 1; i < n; ++i) {
-        if (q == 0.0)
-            q = DBL_EPSILON * (fabs(e[i]) + DBL_MIN);
-        q = d[i] - x - e[i] * e[i] / q;
-        if (q < 0.0)
-            ++count;
+    double q[PROBES];
+    size_t i, m;
+    for (m = 0; m < PROBES; ++m) {
+        q[m] = d[0] - x[m];
+        count[m] = q[m] < 0.0;
     }
-    return count;
+    for (i = 1; i < n; ++i)
+        for (m = 0; m < PROBES; ++m) {
+            const double pivot = q[m] != 0.0 ? q[m] : DBL_EPSILON * (sqrt(e2[i]) + DBL_MIN);
+            q[m] = d[i] - x[m] - e2[i] / pivot;
+            count[m] += q[m] < 0.0;
+        }
 }
 
 double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *work)
 {
-    double *copy = work, *d = work + n * n, *e = d + n;
+    const size_t ld = CTL_EVEN(n);
+    double *copy = work, *d = work + n * ld, *e = d + ld, *p = e + ld;
     double lo = HUGE_VAL, hi = -HUGE_VAL, tolerance;
     size_t i, step;
     if (n == 0)
         return 0.0;
-    for (i = 0; i < n; ++i)
-        memcpy(copy + i * n, a + i * lda, n * sizeof(double));
-    tridiagonalise(copy, n, d, e);
+    for (i = 0; i < n; ++i) /* the lower triangle */
+        memcpy(copy + i * ld, a + i * lda, (i + 1) * sizeof(double));
+    tridiagonalise(copy, n, ld, d, e, p);
     for (i = 0; i < n; ++i) { /* Gershgorin bounds of the spectrum */
         const double radius = fabs(e[i]) + (i + 1 < n ? fabs(e[i + 1]) : 0.0);
         if (!isfinite(d[i]) || !isfinite(radius))
@@ -112,16 +150,28 @@ double ctl_symmetric_lambda_min(const double *a, size_t n, size_t lda, double *w
         if (d[i] + radius > hi)
             hi = d[i] + radius;
     }
-    /* The tridiagonal reduction is accurate to about eps |A| absolutely: bisect to that. */
+    for (i = 0; i < n; ++i)
+        e[i] *= e[i];
+    /* The tridiagonal reduction is accurate to about eps |A| absolutely: multisection (the
+     * bracket cut into PROBES + 1 parts a pass) down to that. */
     tolerance = 0.5 * DBL_EPSILON * (fabs(lo) > fabs(hi) ? fabs(lo) : fabs(hi));
     for (step = 0; step < BISECTION_STEPS && hi - lo > tolerance; ++step) {
-        const double mid = 0.5 * lo + 0.5 * hi;
-        if (!(mid > lo && mid < hi))
-            break; /* lo and hi are adjacent doubles */
-        if (count_below(d, e, n, mid) >= 1)
-            hi = mid;
-        else
-            lo = mid;
+        double x[PROBES];
+        size_t count[PROBES], m;
+        int inside = 1;
+        for (m = 0; m < PROBES; ++m) {
+            x[m] = lo + (hi - lo) * (double)(m + 1) / (PROBES + 1);
+            inside = inside && x[m] > (m ? x[m - 1] : lo) && x[m] < hi;
+        }
+        if (!inside)
+            break; /* the bracket is a few doubles wide */
+        count_below(d, e, n, x, count);
+        for (m = 0; m < PROBES && count[m] == 0; ++m)
+            ;
+        if (m > 0)
+            lo = x[m - 1];
+        if (m < PROBES)
+            hi = x[m];
     }
     return 0.5 * lo + 0.5 * hi;
 }

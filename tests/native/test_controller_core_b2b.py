@@ -145,6 +145,22 @@ def test_every_output_matches_python_at_every_step(lib, case, seed, steps):
     assert_within_bound(out_c, out_py, values["ell"])
 
 
+@pytest.mark.parametrize("integrator", ["ab2", "euler"])
+@pytest.mark.parametrize("compensation", [True, False])
+@pytest.mark.parametrize("law", ["ft", "emod", "sigma", "gradient", "frozen"])
+def test_every_law_with_and_without_compensation_matches(lib, law, compensation, integrator):
+    """Each law, delay compensation on and off, both integrators, on the same run (the
+    draws above cover them at random; this covers each for sure)."""
+    values = {"law": law, "delay_compensation": compensation, "integrator": integrator,
+              "U_max": 800.0 if integrator == "ab2" else 0.0, "pe_check_interval": 0.01,
+              "filter_hold": "zoh" if compensation and integrator == "euler" else "foh",
+              "W_hat_initial": 1.0 if law == "frozen" else 0.0}
+    out_c, out_py, diverged = run_both(lib, values, 1e-3, measurements(11, 500, 1e-3) * 2.0)
+    assert diverged is None
+    assert np.ptp(out_py[:, 9]) > 0.0 or law == "frozen"  # the weights moved
+    assert_within_bound(out_c, out_py, 1.0)
+
+
 def test_the_paper_configuration_runs_long_and_saturates(lib):
     """The default parameters over 3000 steps with a force limit that clips: the force
     command stays at +-U_max for a while in both, and every output is within the bound."""
@@ -195,6 +211,14 @@ def test_params_struct_is_the_variable_table(lib):
     its type, and ctl_params_default gives the table's start values."""
     kinds = {"Real": "double", "Integer": "int", "Boolean": "int", "String": "char"}
     assert [(kinds[v.type], v.name) for v in _PARAMETERS] == ctl_core.params_fields()
+    fields = [lib.ctl_param_field(i).contents for i in range(len(_PARAMETERS))]
+    assert not lib.ctl_param_field(len(_PARAMETERS))  # NULL past the end
+    types = ("Real", "Integer", "Boolean", "String")
+    assert [(f.name.decode(), types[f.type]) for f in fields] == [
+        (v.name, v.type) for v in _PARAMETERS]
+    assert [f.offset for f in fields] == [getattr(ctl_core.CtlParams, v.name).offset
+                                         for v in _PARAMETERS]
+    assert ctl_core.header_constant("CTL_N_PARAMS") == len(_PARAMETERS)
     p = ctl_core.c_params(lib, {})
     for v in _PARAMETERS:
         value = getattr(p, v.name)
