@@ -6,8 +6,13 @@ input delay. See ``fmu_baseline/README.md`` for the equations and the chosen gai
 from .core import BaselineCore, BaselineDivergenceError, BaselineStepError
 from .laws import groundhook, hybrid, law_of, lqr, skyhook
 from .model import discretise, expm, linear_model
-from .parameters import (GAIN_NAMES, LAWS, STATE_NAMES, BaselineConfigurationError,
-                         BaselineParameters)
+from .parameters import (
+                         GAIN_NAMES,
+                         LAWS,
+                         STATE_NAMES,
+                         BaselineConfigurationError,
+                         BaselineParameters,
+)
 from .predictor import StatePredictor
 from .tire import TireDeflection
 

@@ -17,8 +17,7 @@ controller's ``coupling_delay_steps`` and the master's ``force_interpolation`` i
 from __future__ import annotations
 
 from fmu_baseline.core import BaselineCore
-from fmu_baseline.parameters import (GAIN_NAMES, LAWS, BaselineConfigurationError,
-                                     BaselineParameters)
+from fmu_baseline.parameters import GAIN_NAMES, LAWS, BaselineConfigurationError, BaselineParameters
 from fmu_common.core_slave import CoreSlave, force_limit
 from fmu_common.slave import Variable
 

@@ -19,7 +19,7 @@ suspension is compared with.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

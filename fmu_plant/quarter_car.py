@@ -123,7 +123,7 @@ class QuarterCarParameters:
                 problems.append(f"{field.name} = {value!r} is outside the allowed range [0, inf).")
         return problems
 
-    def check(self) -> "QuarterCarParameters":
+    def check(self) -> QuarterCarParameters:
         """Raise :class:`PlantConfigurationError` listing every problem; return self."""
         problems = self.validate()
         if problems:

@@ -13,8 +13,14 @@ module             what it holds
 =================  ============================================================
 """
 
-from cosim.roads.base import (BumpRoad, FlatRoad, Road, SampledRoad, SynthesisedRoad,
-                              read_csv_profile)
+from cosim.roads.base import (
+                              BumpRoad,
+                              FlatRoad,
+                              Road,
+                              SampledRoad,
+                              SynthesisedRoad,
+                              read_csv_profile,
+)
 from cosim.roads.named import NAMED_ROADS, make_road, shipped_road_file
 
 __all__ = ["BumpRoad", "FlatRoad", "NAMED_ROADS", "Road", "SampledRoad", "SynthesisedRoad",

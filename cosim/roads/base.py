@@ -132,7 +132,8 @@ class BumpRoad(Road):
                 raise ConfigurationError(f"The bump {name} must be > 0, got {value!r}.")
         if not math.isfinite(self.amplitude):
             raise ConfigurationError(f"The bump amplitude must be finite, got {self.amplitude!r}.")
-        self.name = f"bump (A = {self.amplitude:g} m, L = {self.length:g} m, V = {self.speed:g} m/s)"
+        self.name = (f"bump (A = {self.amplitude:g} m, L = {self.length:g} m, "
+                     f"V = {self.speed:g} m/s)")
 
     def height(self, t):
         return bump_height(t, self.amplitude, self.length, self.speed)
@@ -160,7 +161,8 @@ class SampledRoad(Road):
                                      f"sample {i + 1} ({before!r} then {after!r}).")
         if kind == "distance":
             if speed is None or not (math.isfinite(speed) and speed > 0):
-                raise ConfigurationError(f"A distance profile needs a speed > 0 m/s, got {speed!r}.")
+                raise ConfigurationError(
+                    f"A distance profile needs a speed > 0 m/s, got {speed!r}.")
             times = abscissa / speed
         else:
             times = abscissa

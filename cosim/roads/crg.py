@@ -57,7 +57,8 @@ def _open_surface(path: Path):
     if not path.exists():
         raise FileNotFoundError(f"The OpenCRG file {str(path)!r} does not exist.")
     if not path.is_file():
-        raise ValueError(f"The OpenCRG path {str(path)!r} is not a regular file (it is a directory or special file).")
+        raise ValueError(f"The OpenCRG path {str(path)!r} is not a regular file (it is a "
+                         "directory or special file).")
     pycrg = _import_pycrg()
     try:
         return pycrg.RoadSurface.open(path)
@@ -69,7 +70,8 @@ def _open_surface(path: Path):
 
 def _check_spacing(spacing, u_length: float, path: Path) -> list[str]:
     problems = []
-    if not (isinstance(spacing, (int, float, np.integer, np.floating)) and math.isfinite(spacing) and spacing > 0):
+    if not (isinstance(spacing, (int, float, np.integer, np.floating)) and math.isfinite(spacing)
+            and spacing > 0):
         problems.append(f"The spacing must be a positive finite number (m), but it is {spacing!r}.")
     elif spacing > u_length:
         problems.append(
@@ -140,8 +142,10 @@ def read_crg_profile(
         u_length = u_end - u_start
 
         problems = []
-        if not (isinstance(lateral_offset, (int, float, np.integer, np.floating)) and math.isfinite(lateral_offset)):
-            problems.append(f"The lateral offset must be a finite number (m), but it is {lateral_offset!r}.")
+        if not (isinstance(lateral_offset, (int, float, np.integer, np.floating))
+                and math.isfinite(lateral_offset)):
+            problems.append("The lateral offset must be a finite number (m), but it is "
+                            f"{lateral_offset!r}.")
         elif not (v_right - _RANGE_TOLERANCE <= lateral_offset <= v_left + _RANGE_TOLERANCE):
             problems.append(
                 f"The lateral offset must lie within the v range {v_right!r} ... {v_left!r} m "
@@ -164,7 +168,8 @@ def read_crg_profile(
             f"along v = {lateral_offset!r} m; expected a height at every point."
         )
     logger.debug(
-        "Read OpenCRG profile from %s at v = %.6g m: %d samples, spacing %.6g m, u %.6g ... %.6g m, "
+        "Read OpenCRG profile from %s at v = %.6g m: %d samples, spacing %.6g m, "
+        "u %.6g ... %.6g m, "
         "z std %.4g m.",
         path,
         lateral_offset,

@@ -224,7 +224,8 @@ def _check_synthesis_arguments(
     problems = []
 
     def positive(name: str, value) -> bool:
-        ok = isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value > 0
+        ok = (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
+              and value > 0)
         if not ok:
             problems.append(f"{name} must be a positive finite number, but it is {value!r}.")
         return ok
@@ -234,22 +235,26 @@ def _check_synthesis_arguments(
     n_min_ok = positive("n_min (cycles/m)", n_min)
     n_max_ok = positive("n_max (cycles/m)", n_max)
     if n_min_ok and n_max_ok and not n_min < n_max:
-        problems.append(f"n_min must be less than n_max, but n_min = {n_min!r} and n_max = {n_max!r} cycles/m.")
+        problems.append(f"n_min must be less than n_max, but n_min = {n_min!r} and "
+                        f"n_max = {n_max!r} cycles/m.")
     if spacing_ok and n_max_ok and n_max >= 0.5 / spacing:
         problems.append(
             f"n_max must be below the Nyquist frequency 1/(2*spacing) = {0.5 / spacing!r} cycles/m "
             f"of the sample spacing {spacing!r} m, but it is {n_max!r} cycles/m."
         )
     if length_ok and spacing_ok and spacing > length:
-        problems.append(f"spacing must not exceed length, but spacing = {spacing!r} m and length = {length!r} m.")
-    if not (isinstance(n_components, (int, np.integer)) and not isinstance(n_components, bool) and n_components >= 1):
+        problems.append(f"spacing must not exceed length, but spacing = {spacing!r} m and "
+                        f"length = {length!r} m.")
+    if not (isinstance(n_components, (int, np.integer)) and not isinstance(n_components, bool)
+            and n_components >= 1):
         problems.append(f"n_components must be a positive integer, but it is {n_components!r}.")
     if not (
         isinstance(fade_in_length, (int, float, np.integer, np.floating))
         and math.isfinite(fade_in_length)
         and fade_in_length >= 0
     ):
-        problems.append(f"fade_in_length must be a non-negative finite number (m), but it is {fade_in_length!r}.")
+        problems.append("fade_in_length must be a non-negative finite number (m), but it is "
+                        f"{fade_in_length!r}.")
     elif length_ok and fade_in_length > length:
         problems.append(
             f"fade_in_length must not exceed length, but fade_in_length = {fade_in_length!r} m "
@@ -258,7 +263,8 @@ def _check_synthesis_arguments(
     return problems
 
 
-def _component_frequencies(n_min: float, n_max: float, n_components: int) -> tuple[np.ndarray, np.ndarray]:
+def _component_frequencies(n_min: float, n_max: float,
+                           n_components: int) -> tuple[np.ndarray, np.ndarray]:
     """Geometric band centres n_i and band widths dn_i of a log-spaced partition."""
     edges = np.geomspace(n_min, n_max, n_components + 1)
     centres = np.sqrt(edges[:-1] * edges[1:])
@@ -367,7 +373,8 @@ def synthesize_profile(
     Evaluated by :meth:`ProfileSynthesis.samples`, in blocks with tables of at most
     about 32 MB whatever the length.
     """
-    problems = _check_synthesis_arguments(length, spacing, n_min, n_max, n_components, fade_in_length)
+    problems = _check_synthesis_arguments(length, spacing, n_min, n_max, n_components,
+                                          fade_in_length)
     if problems:
         raise ValueError("Invalid arguments for synthesize_profile: " + " ".join(problems))
     synthesis = ProfileSynthesis(road_class, seed, spacing, n_min, n_max, n_components,

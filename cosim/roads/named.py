@@ -11,8 +11,14 @@ from pathlib import Path
 from cosim import defaults
 from cosim.errors import ConfigurationError
 from cosim.roads import paper
-from cosim.roads.base import (BumpRoad, FlatRoad, Road, SampledRoad, SynthesisedRoad,
-                              read_csv_profile)
+from cosim.roads.base import (
+    BumpRoad,
+    FlatRoad,
+    Road,
+    SampledRoad,
+    SynthesisedRoad,
+    read_csv_profile,
+)
 from cosim.roads.crg import read_crg_profile
 from cosim.roads.iso8608 import ProfileSynthesis
 

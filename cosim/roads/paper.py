@@ -133,14 +133,16 @@ def cosine_bumps(
     if not math.isfinite(height):
         problems.append(f"The bump height must be finite (m), but it is {height!r}.")
     if not (math.isfinite(bump_length) and bump_length > 0):
-        problems.append(f"The bump length must be a positive finite number (m), but it is {bump_length!r}.")
+        problems.append("The bump length must be a positive finite number (m), but it is "
+                        f"{bump_length!r}.")
     if not (math.isfinite(bump_spacing) and bump_spacing >= bump_length):
         problems.append(
             f"The bump spacing must be finite and at least the bump length {bump_length!r} m "
             f"so that bumps do not overlap, but it is {bump_spacing!r} m."
         )
     if not (math.isfinite(first_bump_at) and first_bump_at >= 0):
-        problems.append(f"The first bump position must be a non-negative finite number (m), but it is {first_bump_at!r}.")
+        problems.append("The first bump position must be a non-negative finite number (m), "
+                        f"but it is {first_bump_at!r}.")
     if problems:
         raise ValueError("Invalid bump train: " + " ".join(problems))
 

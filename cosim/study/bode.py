@@ -12,8 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from cosim.study.figures import _plt, _save
-from cosim.study.frequency_response import (OUTPUTS, UNITS, FrequencyResponse,
-                                            passive_linear_response)
+from cosim.study.frequency_response import (
+    OUTPUTS,
+    UNITS,
+    FrequencyResponse,
+    passive_linear_response,
+)
 from cosim.study.palette import line_style, look
 from fmu_plant.quarter_car import QuarterCarParameters
 

@@ -68,7 +68,7 @@ class ComfortSettings:
     workers: int | None = None
 
     @classmethod
-    def quick(cls, tuned: tuple = ()) -> "ComfortSettings":
+    def quick(cls, tuned: tuple = ()) -> ComfortSettings:
         """A short version for tests: one class, one speed, two seeds, 5 s."""
         return cls(classes=("C",), speeds=(20.0,), seeds=(0, 1), stop_time=5.0, tuned=tuned)
 

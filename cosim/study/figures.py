@@ -255,7 +255,7 @@ def comfort_pareto(cells, z_max: float, path: Path) -> Path:
               ("suspension_stroke_peak", z_max, "suspension stroke peak (m)",
                f"PR3: z_max = {z_max:g} m"))
     for row, road_class in zip(axes, classes):
-        for ax, (metric, limit, label, limit_label) in zip(row, panels):
+        for ax, (metric, limit, _label, limit_label) in zip(row, panels):
             for c in (c for c in cells if c.road_class == road_class):
                 style = marker_style(c.controller)
                 style.pop("label")

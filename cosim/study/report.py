@@ -182,7 +182,8 @@ def write_report(out: Path, summary: dict, paths: dict, rows: list[dict], pe_lab
     lines += ["## Persistent excitation", "",
               "λ_min(H) (Remark 5) of the paper's FLS set-up and of an additional set-up, "
               f"**{pe_label}**:", "",
-              "| run | λ_min(H) max (s) | λ_min(H) final (s) | x1 RMS (m) | acceleration RMS (m/s²) |",
+              "| run | λ_min(H) max (s) | λ_min(H) final (s) | x1 RMS (m) "
+              "| acceleration RMS (m/s²) |",
               "|---|---|---|---|---|"]
     for key in (run_key(r, c, pe=pe) for r in ("a", "b") for pe in (False, True)
                 for c in ("ft", "emod")):

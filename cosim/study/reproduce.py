@@ -72,7 +72,7 @@ class Settings:
     workers: int | None = None
 
     @classmethod
-    def quick(cls) -> "Settings":
+    def quick(cls) -> Settings:
         """A short version for tests: 2 s runs, a coarse delay grid, one refinement."""
         return cls(stop_time=2.0, robust_grid=(0.0, 0.04, 0.12), bisection_rounds=1)
 

@@ -39,7 +39,7 @@ SCHEMES = {"second order": ("ab2", "linear"), "Euler with the line": ("euler", "
            "first order": ("euler", "hold")}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def reference(stop_time: float, law: str = "ft", pe: bool = False, compensation: bool = True,
               delay: float = DELAY):
     params = ControllerParameters(tau_nominal=delay, law=law, delay_compensation=compensation,

@@ -5,10 +5,14 @@ import timeit
 
 import numpy as np
 import pytest
-
-from fmu_controller import (AdaptiveSuspensionController, ControllerDivergenceError,
-                            ControllerParameters, ControllerStepError)
 from support.controller_replay import TRACE_SIGNALS, replay
+
+from fmu_controller import (
+    AdaptiveSuspensionController,
+    ControllerDivergenceError,
+    ControllerParameters,
+    ControllerStepError,
+)
 
 H = 1e-3
 

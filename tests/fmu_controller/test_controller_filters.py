@@ -46,7 +46,7 @@ def test_foh_filter_is_exact_for_a_ramp():
     state, times = 0.0, h * np.arange(1, 21)
     exact = times - kappa * (1 - np.exp(-times / kappa))
     got = []
-    for k, t in enumerate(times):
+    for t in times:
         state = c.advance(state, t, t - h)
         got.append(state)
     np.testing.assert_allclose(got, exact, rtol=1e-13, atol=1e-18)

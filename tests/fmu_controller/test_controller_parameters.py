@@ -4,8 +4,11 @@ import math
 
 import pytest
 
-from fmu_controller import (AdaptiveSuspensionController, ControllerConfigurationError,
-                            ControllerParameters)
+from fmu_controller import (
+    AdaptiveSuspensionController,
+    ControllerConfigurationError,
+    ControllerParameters,
+)
 
 
 def test_paper_defaults():

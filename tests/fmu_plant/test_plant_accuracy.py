@@ -78,7 +78,7 @@ def test_halving_the_step_shrinks_the_error_at_fourth_order(plant_fmu):
                                                 road.height(result.time))
         errors.append(np.max(np.abs(result["body_displacement"] - reference)))
     ratios = [errors[i] / errors[i + 1] for i in range(2)]
-    print(f"errors {['%.3e' % e for e in errors]} m, ratios {['%.2f' % r for r in ratios]}")
+    print(f"errors {[f'{e:.3e}' for e in errors]} m, ratios {[f'{r:.2f}' for r in ratios]}")
     orders = np.log2(ratios)
     np.testing.assert_allclose(orders, 4.0, atol=0.3)
 

@@ -9,8 +9,12 @@ from cosim.engine.delay import DelayBuffer
 from cosim.roads import BumpRoad, SampledRoad
 from fmu_common.delay_line import DelayConfigurationError, DelayLine
 from fmu_delay.compensation import compensated_delay
-from fmu_road.road_profile import (RoadConfigurationError, RoadPlayerParameters, RoadProfile,
-                                   read_time_table)
+from fmu_road.road_profile import (
+    RoadConfigurationError,
+    RoadPlayerParameters,
+    RoadProfile,
+    read_time_table,
+)
 
 H = 0.001
 

@@ -81,7 +81,8 @@ _PARAMS = st.fixed_dictionaries({
 })
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(params=_PARAMS, h=st.sampled_from([5e-4, 1e-3, 2.5e-3]), seed=st.integers(0, 2**16))
 def test_under_parameters_drawn_inside_their_ranges(native_fmus, params, h, seed):
     native, python = _back_to_back(native_fmus["QuarterCarPlant"], params, h, 200, seed)

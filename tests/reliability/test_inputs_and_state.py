@@ -16,12 +16,12 @@ import tempfile
 import numpy as np
 import pytest
 from fmpy.fmi1 import FMICallException
+from support.driver import drive_controller, drive_plant, rss_mb
+from support.paths import SUPPORT
 
 from cosim.engine.experiment import ControllerFMU, Experiment
 from cosim.engine.master import run
 from cosim.roads import BumpRoad, FlatRoad
-from support.driver import drive_controller, drive_plant, rss_mb
-from support.paths import SUPPORT
 
 pytestmark = pytest.mark.integration
 

@@ -15,11 +15,11 @@ import tempfile
 import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from support.driver import FATAL, drive_controller, drive_plant, rss_mb
 
 from cosim.engine.experiment import ControllerFMU, Experiment
 from cosim.engine.master import run
 from cosim.roads import BumpRoad
-from support.driver import FATAL, drive_controller, drive_plant, rss_mb
 
 pytestmark = pytest.mark.integration
 

@@ -13,7 +13,8 @@ PSD_LENGTH = 1000.0  # m
 PSD_SPACING = 0.05  # m; Nyquist 10 cycles/m, well above n_max = 2.83
 NPERSEG = 4096  # 204.8 m segments, resolution 0.0049 cycles/m
 OCTAVE_EDGES = np.append(0.05 * 2.0 ** np.arange(6), 2.5)  # 0.05 ... 2.5 cycles/m
-BAND_TOLERANCE = 0.30  # each octave-band mean within +-30 % of G_d(n) (measured: <= 22 % over seeds 0-5)
+# each octave-band mean within +-30 % of G_d(n) (measured: <= 22 % over seeds 0-5)
+BAND_TOLERANCE = 0.30
 SLOPE_TOLERANCE = 0.1  # fitted log-log slope -2 +- 0.1 (measured: -1.94 ... -2.04)
 LEVEL_TOLERANCE = 0.20  # fitted G_d(n0) within +-20 % (measured: -9 % ... +13 %)
 FIT_EDGES = np.geomspace(0.05, 2.5, 12)
@@ -84,7 +85,8 @@ def test_grid_and_fade_in():
     # without fade-in the profile does not start at zero
     _, z_raw = synthesize_profile("D", 100.0, seed=7, fade_in_length=0.0)
     assert abs(z_raw[0]) > 0.0
-    np.testing.assert_array_equal(z[x >= iso8608.DEFAULT_FADE_IN_LENGTH], z_raw[x >= iso8608.DEFAULT_FADE_IN_LENGTH])
+    after = x >= iso8608.DEFAULT_FADE_IN_LENGTH
+    np.testing.assert_array_equal(z[after], z_raw[after])
 
 
 def test_reproducible_and_seed_dependent():
@@ -112,12 +114,14 @@ def test_chunking_does_not_change_result(monkeypatch):
 
 def test_generated_psd_matches_class_psd():
     x, z = synthesize_profile("C", PSD_LENGTH, seed=2024, spacing=PSD_SPACING)
-    n, psd = welch(z, fs=1.0 / PSD_SPACING, nperseg=NPERSEG, scaling="density", return_onesided=True)
+    n, psd = welch(z, fs=1.0 / PSD_SPACING, nperseg=NPERSEG, scaling="density",
+                   return_onesided=True)
 
     for lo, hi in zip(OCTAVE_EDGES[:-1], OCTAVE_EDGES[1:]):
         band = (n >= lo) & (n < hi)
         ratio = psd[band].mean() / displacement_psd(n[band], "C").mean()
-        assert abs(ratio - 1.0) <= BAND_TOLERANCE, f"octave {lo:.3g}-{hi:.3g} cycles/m: ratio {ratio:.3f}"
+        assert abs(ratio - 1.0) <= BAND_TOLERANCE, \
+            f"octave {lo:.3g}-{hi:.3g} cycles/m: ratio {ratio:.3f}"
 
     centres, means = [], []
     for lo, hi in zip(FIT_EDGES[:-1], FIT_EDGES[1:]):

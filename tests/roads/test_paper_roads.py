@@ -29,20 +29,24 @@ def test_reproducible(road):
 
 def test_bumpy_road_is_random_part_plus_bumps():
     x, z = bumpy_random_road()
-    _, z_random = iso8608.synthesize_profile(paper_roads.BUMPY_ROAD_CLASS, paper_roads.PAPER_ROAD_LENGTH,
+    _, z_random = iso8608.synthesize_profile(paper_roads.BUMPY_ROAD_CLASS,
+                                             paper_roads.PAPER_ROAD_LENGTH,
                                              paper_roads.BUMPY_SEED)
     bumps = z - z_random
     np.testing.assert_allclose(bumps, cosine_bumps(x), atol=1e-15)
     # five bumps on 150 m: at 25, 50, 75, 100, 125 m, each 5 cm high at its middle
     starts = np.flatnonzero(np.diff((bumps > 0).astype(int)) == 1)
     assert starts.size == 5
-    middles = paper_roads.BUMPY_FIRST_BUMP + paper_roads.BUMPY_BUMP_LENGTH / 2 + 25.0 * np.arange(5)
-    np.testing.assert_allclose(np.interp(middles, x, bumps), paper_roads.BUMPY_BUMP_HEIGHT, rtol=1e-9)
+    middles = (paper_roads.BUMPY_FIRST_BUMP + paper_roads.BUMPY_BUMP_LENGTH / 2
+               + 25.0 * np.arange(5))
+    np.testing.assert_allclose(np.interp(middles, x, bumps), paper_roads.BUMPY_BUMP_HEIGHT,
+                               rtol=1e-9)
 
 
 def test_straight_lane_is_class_b():
     x, z = rough_straight_lane()
-    _, expected = iso8608.synthesize_profile("B", paper_roads.PAPER_ROAD_LENGTH, paper_roads.STRAIGHT_LANE_SEED)
+    _, expected = iso8608.synthesize_profile("B", paper_roads.PAPER_ROAD_LENGTH,
+                                             paper_roads.STRAIGHT_LANE_SEED)
     np.testing.assert_array_equal(z, expected)
 
 

@@ -8,13 +8,11 @@ import json
 import math
 
 import pytest
-
 from support.paths import REPO
 
 from cosim.cli.main import main
 from cosim.interop.ssp import read_ssv
-from cosim.study.comfort import (COLUMNS, TUNED, Cell, ComfortSettings, comfort_runs,
-                                 verdicts)
+from cosim.study.comfort import COLUMNS, TUNED, Cell, ComfortSettings, comfort_runs, verdicts
 
 
 def test_runs_start_at_rest_on_every_class_speed_seed_and_controller():

@@ -14,8 +14,16 @@ import pytest
 
 from cosim.cli.main import main
 from cosim.errors import ConfigurationError
-from cosim.study.frequency_response import (COLUMNS, OUTPUTS, Setup, SineRoad, excitation,
-                                            measure_all, passive_linear_response, phasor)
+from cosim.study.frequency_response import (
+    COLUMNS,
+    OUTPUTS,
+    Setup,
+    SineRoad,
+    excitation,
+    measure_all,
+    passive_linear_response,
+    phasor,
+)
 from fmu_plant.quarter_car import QuarterCarParameters
 
 
