@@ -1,4 +1,11 @@
-"""Shared fixtures: the project's FMUs, built once per test session from source."""
+"""Shared fixtures: the project's FMUs, built once per test session from source.
+
+Two flavours of the plant and the controller exist (docs/native-fmus.md): ``fmus`` holds the
+pythonfmu FMUs of every model, ``native_fmus`` the C ones of the plant and the controller.
+A test that takes ``flavour_fmus`` runs once per :data:`FLAVOURS` entry: with every FMU of
+``fmus``, and with the native plant and controller in place of the Python ones (road, delay
+and baseline exist only as Python FMUs).
+"""
 
 from __future__ import annotations
 
@@ -6,12 +13,39 @@ import pytest
 from support.fmus import build_test_fmu
 
 from cosim.build import build_all
+from cosim.build.native import build_native_all, native_supported
+
+#: The flavours a host test runs with (``flavour`` fixture).
+FLAVOURS = ("python", "native")
 
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """``{model_identifier: path}`` of freshly built FMUs."""
     return build_all(tmp_path_factory.mktemp("fmus"))
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """``{model_identifier: path}`` of freshly built native FMUs (plant and controller)."""
+    why = native_supported()
+    if why:
+        pytest.skip(f"native FMUs cannot be built here: {why}")
+    return build_native_all(tmp_path_factory.mktemp("native_fmus"))
+
+
+@pytest.fixture(scope="session", params=FLAVOURS)
+def flavour(request):
+    """``"python"`` or ``"native"``: which plant and controller FMUs a host test runs."""
+    return request.param
+
+
+@pytest.fixture(scope="session")
+def flavour_fmus(flavour, fmus, request):
+    """``fmus`` with the plant and the controller of ``flavour``."""
+    if flavour == "python":
+        return fmus
+    return {**fmus, **request.getfixturevalue("native_fmus")}
 
 
 @pytest.fixture(scope="session")

@@ -5,14 +5,16 @@ initialises the FMUs (propagating initial outputs) inside its first step, so the
 it observes start at t_1. Measured here (1 s, h = 1 ms, bump, tau = 40 ms, x1(0) = 0.05 m
 and Gamma = 60 from the SSP's parameter set): the closed loop agrees with the project's
 master to a relative 3e-15 (the step size and times reach the FMUs as doubles converted
-from nanoseconds).
+from nanoseconds). Both flavours (``flavour``): the SSP with the native plant and controller
+agrees with the master running the same FMUs to the same tolerance, and with the Python
+flavour's master to NATIVE_VS_PYTHON.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from support.hosts import STEP, STOP, exported_ssp, master_result, rel_error  # noqa: F401
+from support.hosts import NATIVE_VS_PYTHON, STEP, STOP, rel_error
 
 pytestmark = pytest.mark.integration
 
@@ -28,12 +30,16 @@ def libcosim_result(exported_ssp):
     return run_libcosim_ssp(exported_ssp, STOP, STEP)
 
 
-def test_libcosim_runs_the_closed_loop_and_agrees_with_the_master(libcosim_result,
-                                                                  master_result):
+def test_libcosim_runs_the_closed_loop_and_agrees_with_the_master(flavour, libcosim_result,
+                                                                  master_result,
+                                                                  python_master_result):
     np.testing.assert_allclose(libcosim_result["time"], master_result.time[1:], atol=1e-12)
     for name in COMPARED:
-        assert rel_error(libcosim_result[name],
-                         master_result.signals[name.split(".", 1)[1]][1:]) < 1e-12, name
+        column = name.split(".", 1)[1]
+        assert rel_error(libcosim_result[name], master_result.signals[column][1:]) < 1e-12, name
+        if flavour == "native":
+            assert rel_error(libcosim_result[name],
+                             python_master_result.signals[column][1:]) < NATIVE_VS_PYTHON, name
     assert np.abs(libcosim_result["controller.actuator_force"]).max() > 100.0
     # x1 after one step from the SSP's x1(0) = 0.05 m (the FMU default is 0.06 m)
     assert abs(libcosim_result["plant.body_displacement"][0] - 0.05) < 1e-4

@@ -15,29 +15,29 @@ Measured (1 s, h = 1 ms, bump, tau = 40 ms, x1(0) = 0.05 m, Gamma = 60):
 
 from __future__ import annotations
 
+import tempfile
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy.ssp.ssd import read_ssd
-from support.hosts import (  # noqa: F401
+from support.hosts import (
     CONTROLLER_SET,
     DELAY,
     PLANT_SET,
     STEP,
     STOP,
-    N,
     experiment,
-    exported_ssp,
     late_bump,
     master,
-    master_result,
     rel_error,
     zero_start_jacobi,
 )
 
 from cosim.engine.experiment import Experiment
 from cosim.interop import ssp as ssp_module
+from cosim.interop.host_support import needs_execution_tool
 from cosim.interop.ssp import COMPONENTS, CONNECTIONS, PARAMETER_SET, export_ssp, loop_spec
 from cosim.interop.ssp_hosts import run_fmpy_ssp
 from cosim.roads import BumpRoad
@@ -52,7 +52,7 @@ def _master_column(result, name):
     return result.signals[name.split(".", 1)[1]]
 
 
-def test_the_archive_is_a_schema_valid_ssp_with_the_loop(exported_ssp):
+def test_the_archive_is_a_schema_valid_ssp_with_the_loop(flavour, exported_ssp):
     ssd = read_ssd(str(exported_ssp), validate=True)  # fmpy validates against the SSP 1.0 XSD
     assert {c.name: c.source for c in ssd.system.elements} == {
         comp: f"resources/{model}.fmu" for comp, model in COMPONENTS.items()}
@@ -61,6 +61,12 @@ def test_the_archive_is_a_schema_valid_ssp_with_the_loop(exported_ssp):
     assert got == set(CONNECTIONS)
     names = zipfile.ZipFile(exported_ssp).namelist()
     assert "SystemStructure.ssd" in names and len([n for n in names if n.endswith(".fmu")]) == 4
+    with tempfile.TemporaryDirectory() as tmp:  # which flavour each packed FMU is
+        zipfile.ZipFile(exported_ssp).extractall(tmp)
+        python = {model for model in COMPONENTS.values()
+                  if needs_execution_tool(Path(tmp, "resources", f"{model}.fmu"))}
+    native = {"QuarterCarPlant", "SuspensionController"} if flavour == "native" else set()
+    assert python == set(COMPONENTS.values()) - native
     params = ssp_module.read_parameter_sets(exported_ssp)
     assert params["plant"]["x1_0"] == PLANT_SET["x1_0"]
     assert params["controller"]["Gamma"] == CONTROLLER_SET["Gamma"]
@@ -84,12 +90,13 @@ def test_fmpy_ssp_matches_the_same_scheme_and_differs_from_the_master_only_by_it
     assert 1e-3 < deviation < 1e-2  # measured 5.0e-3: the zero first step, nothing else
 
 
-def test_fmpy_ssp_equals_the_master_from_rest(fmus, tmp_path):
+def test_fmpy_ssp_equals_the_master_from_rest(flavour_fmus, tmp_path):
     exp = experiment(late_bump(0.1))
-    path = export_ssp(tmp_path / "rest.ssp", loop_spec(exp, {"law": "ft"}, {"x1_0": 0.0}), fmus)
+    path = export_ssp(tmp_path / "rest.ssp", loop_spec(exp, {"law": "ft"}, {"x1_0": 0.0}),
+                      flavour_fmus)
     assert "resources/road_table.csv" in zipfile.ZipFile(
         zipfile.ZipFile(path).open("resources/RoadPlayer.fmu")).namelist()
-    reference = master(fmus, exp, {"x1_0": 0.0})
+    reference = master(flavour_fmus, exp, {"x1_0": 0.0})
     result = run_fmpy_ssp(path, STOP, STEP)
     for name in COMPARED:
         assert rel_error(result[name], _master_column(reference, name)[1:]) < 1e-12, name

@@ -1,5 +1,6 @@
 """``cosim export-ssp`` with a baseline: the BaselineController in the controller's place,
-wired by name as in the master, run by fmpy.ssp."""
+wired by name as in the master, run by fmpy.ssp. Each test runs with the Python and with the
+native plant (``flavour``); the baseline exists as a Python FMU only."""
 
 from __future__ import annotations
 
@@ -21,11 +22,11 @@ BASELINE_INPUTS = ("body_displacement", "body_velocity", "wheel_displacement", "
                    "tire_force")
 
 
-def test_the_baseline_takes_the_controllers_place_with_its_inputs(fmus, tmp_path):
+def test_the_baseline_takes_the_controllers_place_with_its_inputs(flavour_fmus, tmp_path):
     exp = experiment()
     spec = loop_spec(exp, controller_parameters("lqr", exp.delay), controller_model=
                      "BaselineController")
-    path = export_ssp(tmp_path / "lqr.ssp", spec, fmus)
+    path = export_ssp(tmp_path / "lqr.ssp", spec, flavour_fmus)
     ssd = read_ssd(str(path), validate=True)
     assert {c.name: c.source for c in ssd.system.elements}["controller"] == \
         "resources/BaselineController.fmu"
@@ -41,13 +42,14 @@ def test_the_baseline_takes_the_controllers_place_with_its_inputs(fmus, tmp_path
     assert params["k_stroke"] == pytest.approx(DEFAULT_LQR_GAIN[0], rel=1e-12)
 
 
-def test_fmpy_ssp_runs_the_lqr_loop_as_the_master_does_from_rest(fmus, tmp_path):
+def test_fmpy_ssp_runs_the_lqr_loop_as_the_master_does_from_rest(flavour_fmus, tmp_path):
     exp = experiment(late_bump(0.1))
     parameters = controller_parameters("lqr", exp.delay)
     path = export_ssp(tmp_path / "rest.ssp", loop_spec(exp, parameters, {"x1_0": 0.0},
-                                                       "BaselineController"), fmus)
-    reference = run(fmus["QuarterCarPlant"], exp, plant_parameters={"x1_0": 0.0},
-                    controller=make_controller("lqr", fmus, exp.delay), controller_outputs=[])
+                                                       "BaselineController"), flavour_fmus)
+    reference = run(flavour_fmus["QuarterCarPlant"], exp, plant_parameters={"x1_0": 0.0},
+                    controller=make_controller("lqr", flavour_fmus, exp.delay),
+                    controller_outputs=[])
     assert reference.success
     result = run_fmpy_ssp(path, STOP, STEP)
     for name in ("plant.body_displacement", "plant.body_acceleration", "plant.tire_force",

@@ -1,5 +1,8 @@
-"""Shared pieces of the third-party host tests (tests/test_hosts_*.py, tests/test_ssp.py):
-the experiment, the project master's result for it, and same-scheme references."""
+"""Shared pieces of the third-party host tests (tests/interop/test_hosts_*.py, test_ssp*.py):
+the experiment, the project master's result for it, and same-scheme references.
+
+The fixtures of the SSP and of the master's result are in tests/interop/conftest.py; a test
+about pythonfmu itself is marked :data:`python_only`."""
 
 from __future__ import annotations
 
@@ -23,6 +26,13 @@ N = round(STOP / STEP)
 PLANT_SET = {"x1_0": 0.05}
 CONTROLLER_SET = {"Gamma": 60.0}
 SENSORS = ("body_displacement", "body_velocity", "body_acceleration")
+#: A host's native loop against the Python flavour's master, relative to each signal's peak:
+#: the closed-loop back-to-back tolerance (tests/native/test_native_closed_loop.py, issue 21
+#: item 7); the native controller differs from the Python core by about 1e-15 of the peak.
+NATIVE_VS_PYTHON = 1e-9
+#: A test about the pythonfmu flavour only (libpython, the embedded interpreter, the
+#: bundled slave modules): the ``flavour`` fixture gets "python" alone.
+python_only = pytest.mark.parametrize("flavour", ["python"], indirect=True)
 
 
 def experiment(road=None) -> Experiment:
@@ -88,19 +98,3 @@ def rel_error(a, b) -> float:
     """max |a - b| / max |b|."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
-
-
-@pytest.fixture(scope="session")
-def exported_ssp(fmus, tmp_path_factory):
-    """The SSP of the host experiment with PLANT_SET and CONTROLLER_SET."""
-    from cosim.interop.ssp import export_ssp, loop_spec
-
-    path = tmp_path_factory.mktemp("ssp") / "loop.ssp"
-    return export_ssp(path, loop_spec(experiment(), {"law": "ft", **CONTROLLER_SET}, PLANT_SET),
-                      fmus)
-
-
-@pytest.fixture(scope="session")
-def master_result(fmus):
-    """The project master on the same experiment and settings as :func:`exported_ssp`."""
-    return master(fmus, experiment(), PLANT_SET, CONTROLLER_SET)
