@@ -1,5 +1,10 @@
 """``cosim crosscheck``: FMI cross-check artefacts that fmpy's own cross-check tools accept,
-and that fmpy's simulate_fmu reproduces (fmpy.cross_check.validate_result)."""
+and that fmpy's simulate_fmu reproduces (fmpy.cross_check.validate_result).
+
+Both flavours (``flavour``): with the native plant and controller the artefacts hold the
+native FMUs, the references are still the Python cores', and fmpy reproduces them to the
+same 1e-12 of each signal's peak (the native plant bitwise, the native controller to about
+1e-15: the C evaluates the paper's expressions in another order)."""
 
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ from fmpy.cross_check.validate_vendor_repo import read_csv, validate_test_fmu
 from fmpy.util import read_ref_opt_file
 
 from cosim.interop import crosscheck
+from cosim.interop.host_support import needs_execution_tool
 
 pytestmark = [pytest.mark.integration,
               # fmpy.cross_check imports scipy.ndimage.filters (deprecated in scipy)
@@ -20,13 +26,16 @@ pytestmark = [pytest.mark.integration,
 
 
 @pytest.fixture(scope="module")
-def artefacts(fmus, tmp_path_factory):
-    return crosscheck.write_crosscheck(tmp_path_factory.mktemp("xc"), fmus)
+def artefacts(flavour_fmus, tmp_path_factory):
+    return crosscheck.write_crosscheck(tmp_path_factory.mktemp("xc"), flavour_fmus)
 
 
-def test_files_follow_the_cross_check_rules(artefacts, tmp_path):
+def test_files_follow_the_cross_check_rules(flavour, artefacts, tmp_path):
     assert set(artefacts) == {"QuarterCarPlant", "SuspensionController", "RoadPlayer",
                               "InputDelay", "BaselineController"}
+    native = {m for m, d in artefacts.items() if not needs_execution_tool(d / f"{m}.fmu")}
+    assert native == ({"QuarterCarPlant", "SuspensionController"} if flavour == "native"
+                      else set())
     for model, folder in artefacts.items():
         # fmpy's vendor-repository validator reads FMI version/type/platform from the path
         vendor = tmp_path / "fmus" / "2.0" / "cs" / "linux64" / "ft-suspension-cosim" / "0.1.0"
