@@ -3,8 +3,17 @@
 Measured here (1 s, h = 1 ms, bump, tau = 40 ms): the controller driven by an input file
 equals its core driven directly with the same inputs, and the master's closed-loop
 command, bit for bit (asserted to a relative 1e-12); the plant driven by a road input
-file reproduces the master's plant outputs to a relative 2e-15 from t_1 on. At t_0 the master initialises the plant with road slope 0, fmpy with the file's
-row 0 (the slope over the first step): the initial tire force differs by b_t v_r(0).
+file reproduces the master's plant outputs to a relative 2e-15 from t_1 on. At t_0 the
+master initialises the plant with road slope 0, fmpy with the file's row 0 (the slope
+over the first step): the initial tire force differs by b_t v_r(0).
+
+Each test of the plant or the controller also runs with the native ones (``flavour``), with
+the same assertions. Measured with them: the controller from the input file is within a
+relative 2.1e-16 of the Python core (the C evaluates the paper's expressions in another
+order; the closed-loop back-to-back tests see about 1e-15 of the peak) and equals the native
+master's command bit for bit; the native plant from the road file is within 2e-15 of the
+master, as the Python one; the native master's loop equals the Python one bit for bit here.
+The road player and the delay FMU exist only as Python FMUs (their tests run once).
 """
 
 from __future__ import annotations
@@ -13,9 +22,10 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from support.hosts import DELAY, SENSORS, STEP, STOP, experiment, master, rel_error
+from support.hosts import DELAY, SENSORS, STEP, STOP, experiment, master, python_only, rel_error
 
 from cosim.interop.crosscheck import CONTROLLER_OUTPUTS, controller_reference
+from cosim.interop.host_support import needs_execution_tool
 from cosim.roads import BumpRoad
 
 pytestmark = pytest.mark.integration
@@ -25,8 +35,8 @@ PLANT_OUTPUTS = ("body_displacement", "body_velocity", "body_acceleration", "whe
 
 
 @pytest.fixture(scope="module")
-def loop(fmus):
-    return master(fmus, experiment())
+def loop(flavour_fmus):
+    return master(flavour_fmus, experiment())
 
 
 def _signals(time, columns: dict) -> np.ndarray:
@@ -38,8 +48,8 @@ def _signals(time, columns: dict) -> np.ndarray:
     return out
 
 
-def test_every_fmu_is_standards_clean(fmus):
-    for name, path in fmus.items():
+def test_every_fmu_is_standards_clean(flavour, flavour_fmus):
+    for name, path in flavour_fmus.items():
         assert validate_fmu(str(path)) == [], name
         md = read_model_description(str(path))
         assert md.defaultExperiment is not None and md.defaultExperiment.stepSize == "0.001"
@@ -50,13 +60,16 @@ def test_every_fmu_is_standards_clean(fmus):
         for unknown in md.outputs:  # states or functions of parameters: no feedthrough
             assert unknown.dependencies == [], f"{name}.{unknown.variable.name}"
         assert md.coSimulation.canGetAndSetFMUstate
+    native = {n for n, p in flavour_fmus.items() if not needs_execution_tool(p)}
+    assert native == ({"QuarterCarPlant", "SuspensionController"} if flavour == "native"
+                      else set())
 
 
-def test_controller_open_loop_from_an_input_file_equals_its_core(fmus, loop):
+def test_controller_open_loop_from_an_input_file_equals_its_core(flavour_fmus, loop):
     time = loop.time
     sensors = {name: loop.signals[name] for name in SENSORS}
     # the coupling steps the master gives the controller (the plant's force is a line)
-    result = simulate_fmu(str(fmus["SuspensionController"]), stop_time=STOP,
+    result = simulate_fmu(str(flavour_fmus["SuspensionController"]), stop_time=STOP,
                           output_interval=STEP, input=_signals(time, sensors),
                           start_values={"tau_nominal": DELAY, "coupling_delay_steps": 0},
                           output=list(CONTROLLER_OUTPUTS))
@@ -68,14 +81,15 @@ def test_controller_open_loop_from_an_input_file_equals_its_core(fmus, loop):
     assert rel_error(result["actuator_force"], loop.signals["actuator_force"]) < 1e-12
 
 
-def test_plant_driven_by_a_road_file_equals_the_master(fmus, loop):
+def test_plant_driven_by_a_road_file_equals_the_master(flavour_fmus, loop):
     time = loop.time
     inputs = {"actuator_force": loop.signals["actuator_force_delayed"],
               "actuator_force_rate": loop.signals["actuator_force_delayed_rate"],
               "road_height": loop.signals["road_height"],
               "road_velocity": loop.signals["road_velocity"]}
-    result = simulate_fmu(str(fmus["QuarterCarPlant"]), stop_time=STOP, output_interval=STEP,
-                          input=_signals(time, inputs), output=list(PLANT_OUTPUTS))
+    result = simulate_fmu(str(flavour_fmus["QuarterCarPlant"]), stop_time=STOP,
+                          output_interval=STEP, input=_signals(time, inputs),
+                          output=list(PLANT_OUTPUTS))
     assert len(result) == len(time)
     # From t0 on: simulate_fmu applies the inputs at t0 before reading the initial outputs,
     # as the master initialises the plant with the first step's road.
@@ -83,6 +97,7 @@ def test_plant_driven_by_a_road_file_equals_the_master(fmus, loop):
         assert rel_error(result[name], loop.signals[name]) < 1e-12, name
 
 
+@python_only  # the road player exists as a Python FMU only
 def test_road_player_reproduces_the_masters_road(fmus, loop):
     result = simulate_fmu(str(fmus["RoadPlayer"]), stop_time=STOP, output_interval=STEP)
     np.testing.assert_array_equal(result["road_height"], BumpRoad().height(loop.time))
