@@ -10,6 +10,13 @@ environment) instantiation fails with ``No module named 'numpy'`` unless the FMU
 the build-time package folders (cosim.build.host_paths.embed_python_paths). An FMU made
 standalone (cosim.build.standalone.make_standalone: patchelf + a helper library) runs with no
 environment variable at all.
+
+The native controller (``flavour`` "native", docs/native-fmus.md) runs with no environment
+variable and no libpython in the process: ``cosim host-env`` says nothing is needed, and its
+outputs equal the fmpy-driven native controller and the native master's command bit for bit.
+The tests of libpython, the embedded interpreter and its finalisation are about the pythonfmu
+flavour alone (``python_only``); tests/native/test_native_hosts.py runs the native plant and
+controller in this host under valgrind and the sanitizers.
 """
 
 from __future__ import annotations
@@ -24,10 +31,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fmpy import read_model_description
-from support.hosts import DELAY, SENSORS, STEP, STOP, experiment, master
+from support.hosts import DELAY, SENSORS, STEP, STOP, experiment, master, python_only
 from support.paths import SUPPORT
 
 from cosim.build import standalone
+from cosim.build.native import unpacked_binary_needs
 from cosim.cli.host_env import add_parser as add_host_env
 from cosim.engine.fmu_instance import FMUInstance
 from cosim.interop import host_support
@@ -52,10 +60,10 @@ def c_host(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def loop(fmus):
+def loop(flavour_fmus):
     # The force held over each step, so that the master gives the controller the FMU's
     # default coupling_delay_steps = 1 (the C host sets Real parameters only).
-    return master(fmus, experiment(), force_interpolation="hold")
+    return master(flavour_fmus, experiment(), force_interpolation="hold")
 
 
 @pytest.fixture(scope="module")
@@ -68,9 +76,10 @@ def sensor_file(loop, tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def fmpy_driven(fmus, loop):
-    """The same calls through fmpy's FMU2Slave (cosim.engine.fmu_instance): outputs at t_0 ... t_n."""
-    inst = FMUInstance(fmus["SuspensionController"], "controller")
+def fmpy_driven(flavour_fmus, loop):
+    """The same calls through fmpy's FMU2Slave (cosim.engine.fmu_instance): the outputs at
+    t_0 ... t_n."""
+    inst = FMUInstance(flavour_fmus["SuspensionController"], "controller")
     try:
         inst.initialize(0.0, STOP, {"tau_nominal": DELAY})
         in_vr, out_vr = inst.value_references(SENSORS), inst.value_references(OUTPUTS)
@@ -115,23 +124,37 @@ def _run(c_host, fmu: Path, sensors: Path, workdir: Path, env: dict):
     return proc, data
 
 
+@python_only
 def test_without_libpython_the_c_host_cannot_load_the_fmu(c_host, fmus, sensor_file, tmp_path):
     proc, _ = _run(c_host, fmus["SuspensionController"], sensor_file, tmp_path, _clean_env())
     assert proc.returncode == 1
     assert "undefined symbol: _Py_NoneStruct" in proc.stderr
 
 
-def test_c_host_with_host_env_equals_fmpy_and_the_master(c_host, fmus, sensor_file, tmp_path,
-                                                         fmpy_driven, loop):
-    env = host_support.host_env(fmus["SuspensionController"])
+def test_c_host_with_host_env_equals_fmpy_and_the_master(c_host, flavour, flavour_fmus,
+                                                         sensor_file, tmp_path, fmpy_driven,
+                                                         loop):
+    fmu = flavour_fmus["SuspensionController"]
+    env = host_support.host_env(fmu)
     assert env.problems == []
-    proc, data = _run(c_host, fmus["SuspensionController"], sensor_file, tmp_path,
-                      _clean_env(**env.variables()))
+    if flavour == "native":  # nothing to set: no LD_PRELOAD, no libpython in the process
+        assert env.native and env.variables() == {}
+        binary = _unpacked_binary(fmu, tmp_path / "needs")
+        assert not any("python" in lib for lib in unpacked_binary_needs(binary))
+    else:
+        assert "LD_PRELOAD" in env.variables()
+    proc, data = _run(c_host, fmu, sensor_file, tmp_path, _clean_env(**env.variables()))
     assert proc.returncode == 0, proc.stderr
     assert data.shape == (N_STEPS + 1, 1 + len(OUTPUTS))
     np.testing.assert_array_equal(data[:, 0], np.arange(N_STEPS + 1) * STEP)
     np.testing.assert_array_equal(data[:, 1:], fmpy_driven)
     np.testing.assert_array_equal(data[:, 1], loop.signals["actuator_force"])
+
+
+def _unpacked_binary(fmu: Path, folder: Path) -> Path:
+    zipfile.ZipFile(fmu).extractall(folder)
+    model = read_model_description(str(fmu)).coSimulation.modelIdentifier
+    return folder / "binaries" / "linux64" / f"{model}.so"
 
 
 def _home_without_site_packages(root: Path) -> Path:
@@ -147,6 +170,7 @@ def _home_without_site_packages(root: Path) -> Path:
     return root
 
 
+@python_only
 def test_embedded_package_paths_replace_pythonpath(c_host, fmus, sensor_file, tmp_path,
                                                    fmpy_driven):
     home = _home_without_site_packages(tmp_path / "home")
@@ -176,6 +200,7 @@ def test_embedded_package_paths_replace_pythonpath(c_host, fmus, sensor_file, tm
     assert "PYTHONPATH" not in host_support.host_env(fmu).variables()
 
 
+@python_only
 def test_standalone_fmu_needs_no_environment_variable(c_host, fmus, sensor_file, tmp_path,
                                                       fmpy_driven):
     why = standalone.standalone_tools()
@@ -200,14 +225,18 @@ def test_standalone_fmu_needs_no_environment_variable(c_host, fmus, sensor_file,
         inst.free()
 
 
-def test_host_env_command_prints_the_preload_line(fmus, capsys):
+def test_host_env_command_prints_what_the_host_needs(flavour, flavour_fmus, capsys):
     import argparse
 
     parser = argparse.ArgumentParser(prog="cosim")
     handler = add_host_env(parser.add_subparsers(dest="command"))
-    args = parser.parse_args(["host-env", str(fmus["SuspensionController"])])
+    args = parser.parse_args(["host-env", str(flavour_fmus["SuspensionController"])])
     assert handler(args) == 0
     text = capsys.readouterr().out
+    if flavour == "native":
+        assert "export" not in text
+        assert "native FMU (needsExecutionTool=false): it needs only libc and libm" in text
+        return
     assert f"export LD_PRELOAD={standalone.libpython_path()}" in text
     # The project's FMUs carry the numpy location (embed_python_paths at build time).
     assert "PYTHONPATH: not needed (the FMU appends" in text
@@ -237,6 +266,7 @@ def _finalisation_env(tmp_path: Path, **extra) -> tuple[dict, Path]:
     return _clean_env(PYTHONPATH=str(site_dir), FTSC_FINALISED_MARK=str(mark), **extra), mark
 
 
+@python_only
 @pytest.mark.parametrize("kind", ["host-env", "standalone"])
 def test_a_c_host_that_starts_python_finalises_it_and_exits_0(c_host, fmus, sensor_file,
                                                                tmp_path, fmpy_driven, kind):
