@@ -3,8 +3,8 @@ and that fmpy's simulate_fmu reproduces (fmpy.cross_check.validate_result).
 
 Both flavours (``flavour``): with the native plant and controller the artefacts hold the
 native FMUs, the references are still the Python cores', and fmpy reproduces them to the
-same 1e-12 of each signal's peak (the native plant bitwise, the native controller to about
-1e-15: the C evaluates the paper's expressions in another order)."""
+same 1e-12 of each signal's peak. Measured: 2.9e-15 (plant) and 4.1e-15 (controller) of the
+peak with either flavour, the rounding of the %.16g reference files."""
 
 from __future__ import annotations
 

@@ -5,9 +5,9 @@ initialises the FMUs (propagating initial outputs) inside its first step, so the
 it observes start at t_1. Measured here (1 s, h = 1 ms, bump, tau = 40 ms, x1(0) = 0.05 m
 and Gamma = 60 from the SSP's parameter set): the closed loop agrees with the project's
 master to a relative 3e-15 (the step size and times reach the FMUs as doubles converted
-from nanoseconds). Both flavours (``flavour``): the SSP with the native plant and controller
-agrees with the master running the same FMUs to the same tolerance, and with the Python
-flavour's master to NATIVE_VS_PYTHON.
+from nanoseconds). Both flavours (``flavour``), measured: the SSP with the native plant and
+controller agrees with the master running the same FMUs, and with the Python flavour's
+master, to the same relative 3e-15 (asserted: 1e-12, and NATIVE_VS_PYTHON of the peak).
 """
 
 from __future__ import annotations

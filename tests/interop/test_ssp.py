@@ -11,6 +11,13 @@ Measured (1 s, h = 1 ms, bump, tau = 40 ms, x1(0) = 0.05 m, Gamma = 60):
   0 and fmpy.ssp equals the project's master bit for bit (asserted: 1e-12).
 * The plant's actuator input is the controller's command exactly tau/h = 40 rows earlier:
   the delay FMU (delay tau - h) keeps the loop delay at tau under a Jacobi master.
+
+Each test with FMUs runs with both flavours of the plant and the controller (``flavour``):
+:func:`cosim.interop.ssp.export_ssp` packs the FMU paths it is given, so the native SSP holds
+the native plant and controller beside the Python road player and delay. Measured, it gets
+the same figures: fmpy.ssp equals the cores' same scheme bit for bit (the native controller's
+round-off, about 1e-15 of the peak elsewhere, does not show in this loop) and the master's
+native loop from rest bit for bit.
 """
 
 from __future__ import annotations
