@@ -1,24 +1,23 @@
-"""What every ``cosim`` subcommand shares: exit codes, option types, the FMUs it runs.
-
-Exit codes: 0 success; 1 a failure while running (an FMU failed, a run of a sweep failed),
-after writing what was computed; 2 a user mistake (bad options, files, settings), before
-anything runs; 130 interrupted (Ctrl-C), after writing what was computed.
-"""
+"""What every ``cosim`` subcommand shares: exit codes (:mod:`cosim.cli.exits`), option types
+and shared options, the check of an output path, progress bars, the FMUs it runs."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
+import tempfile
+import threading
 from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES, build_fmu
+from cosim.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE  # noqa: F401
 from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.outputs import FILE_NAMES
 from cosim.errors import ConfigurationError
 from cosim.roads import make_road
-
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _number(text: str) -> float:
@@ -95,6 +94,78 @@ def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=default
                         "OUT/fmus)")
 
 
+def add_quiet_option(p: argparse.ArgumentParser) -> None:
+    """``-q/--quiet``, the same in every command: no progress bar and no summary (errors
+    are still printed). ``--no-progress``, its former name in sweep and tune, is kept
+    as a hidden alias."""
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar and no summary (errors are still printed)")
+    p.add_argument("--no-progress", dest="quiet", action="store_true", help=argparse.SUPPRESS)
+
+
+def show_progress(quiet: bool) -> bool:
+    """Whether to draw a progress bar: on a terminal and not told to be quiet (a bar
+    redrawn with ``\\r`` into a file or a pipe is a heap of frames)."""
+    return not quiet and sys.stderr.isatty()
+
+
+def warm_up_plotting() -> None:
+    """Import matplotlib (with its Agg backend) in a background thread while the command
+    works: a command interrupted by Ctrl-C draws the figure of what it computed, and
+    should not spend a second importing matplotlib then."""
+    def target():
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # loaded for later
+
+    threading.Thread(target=target, name="cosim-import-matplotlib", daemon=True).start()
+
+
+def add_worker_options(p: argparse.ArgumentParser, what: str = "runs") -> None:
+    """``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS`` (an existing one),
+    one of the two, for the commands that run on Dask (sweep, tune)."""
+    cluster = p.add_mutually_exclusive_group()
+    cluster.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                         help=f"worker processes of the local Dask cluster that runs the "
+                              f"{what} (default: the machine's cores)")
+    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="submit to an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
+                              "(its workers need this project installed)")
+
+
+def check_writable(path: str | Path, option: str = "--out", kind: str = "folder") -> Path:
+    """``path`` as a place to write a ``kind`` ("folder" or "file") into, checked before any
+    work: the nearest existing folder on the way must be a folder in which a file can be
+    made (tried, so that a read-only file system, ``/proc`` and permissions count for
+    root too); the path itself, if it exists, must be of its kind. Raises
+    ConfigurationError naming the option and the reason; leaves nothing behind."""
+    path = Path(path)
+    if path.exists():
+        if kind == "folder" and not path.is_dir():
+            raise ConfigurationError(f"{option} {path} is a file; give a folder (it is "
+                                     f"created if missing).")
+        if kind == "file" and path.is_dir():
+            raise ConfigurationError(f"{option} {path} is a folder; give a file name.")
+        if kind == "file" and not os.access(path, os.W_OK):
+            raise ConfigurationError(f"{option} {path}: the file cannot be overwritten "
+                                     f"(permission denied).")
+    folder = path if kind == "folder" else path.parent
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigurationError(f"{option} {path}: {existing} is a file, so no folder can "
+                                 f"be made under it.")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        raise ConfigurationError(f"{option} {path}: cannot write into {existing} "
+                                 f"({exc.strerror or exc}).") from None
+    return path
+
+
 def add_output_options(p: argparse.ArgumentParser, default_out: str) -> None:
     """Where a run writes, in which formats, with or without its picture; how much it says."""
     p.add_argument("--out", default=default_out, metavar="DIR",
@@ -105,8 +176,7 @@ def add_output_options(p: argparse.ArgumentParser, default_out: str) -> None:
                         "npz (result.npz) (default: csv)")
     p.add_argument("--no-plot", dest="plot", action="store_false", default=None,
                    help="do not draw OUT/run.png")
-    p.add_argument("-q", "--quiet", action="store_true",
-                   help="no progress bar and no summary (errors are still printed)")
+    add_quiet_option(p)
 
 
 def subcommand_parser(subparsers, name: str, help: str, description: str,

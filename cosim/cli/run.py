@@ -20,7 +20,8 @@ from tqdm import tqdm
 
 from cosim import defaults, provenance
 from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_experiment_options,
-                              add_output_options, fmu_paths, subcommand_parser)
+                              add_output_options, check_writable, fmu_paths, show_progress,
+                              subcommand_parser, warm_up_plotting)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS, fmu_of
 from cosim.engine.envelope import Envelope, stride_for
@@ -173,7 +174,7 @@ def _road_record(point: RunPoint, road) -> dict:
 def _progress(quiet: bool, stop_time: float):
     """A bar of simulated time on a terminal, shown once a run takes over a second."""
     bar = tqdm(total=stop_time, unit="s", desc="simulated", delay=1.0, leave=False,
-               disable=quiet or not sys.stderr.isatty(),
+               disable=not show_progress(quiet),
                bar_format="{desc}: {n:.1f}/{total:g} s |{bar}| {elapsed}<{remaining}")
     return bar, lambda t: bar.update(t - bar.n)
 
@@ -189,8 +190,10 @@ def cmd_run(args) -> int:
     point, setting_sources, found = _point(args, values)
     problems += found + point.problems() + _output_problems(values["format"])
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        problems.append(f"--out {out} is a file; give a folder (it is created if missing).")
+    try:
+        check_writable(out)
+    except ConfigurationError as exc:
+        problems.append(str(exc))
     if problems:
         raise SettingsError(list(dict.fromkeys(problems)), "The run's settings")
     started, wall = datetime.now(timezone.utc), time.perf_counter()
@@ -211,6 +214,8 @@ def cmd_run(args) -> int:
         return [envelope] if values["plot"] else []
 
     out.mkdir(parents=True, exist_ok=True)
+    if values["plot"]:
+        warm_up_plotting()
     bar, progress = _progress(args.quiet, point.stop_time)
     try:
         result = run_point(point, fmus, keep_in_memory=False,
@@ -230,7 +235,8 @@ def cmd_run(args) -> int:
         units = {**result.units, "time": "s"}
         written.append(plot_runs([view(point.controller, envelope, units)], out / "run.png",
                                  title=f"{point.controller} on {experiment.road.name}, tau = "
-                                       f"{point.delay * 1e3:g} ms, h = {point.step:g} s"))
+                                       f"{point.delay * 1e3:g} ms, h = {point.step:g} s",
+                                 note=partial_note(result, point.stop_time)))
     if not args.quiet:
         _summary(point, experiment, metrics, sources, result, written)
     if not result.success:
@@ -239,6 +245,21 @@ def cmd_run(args) -> int:
         print(f"error: {result.message}", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
+
+
+def partial_note(result, stop_time: float) -> str:
+    """What a figure of a run that did not complete holds: ``"INTERRUPTED at t = 2.31 s of
+    5 s"``, ``"DIVERGED at ..."`` or ``"FAILED at ...: why"``; empty for a complete run."""
+    if result.success:
+        return ""
+    end = result.metrics.get("end_time")
+    at = f"at t = {end:.4g} s of {stop_time:g} s" if end is not None else \
+        f"before t = 0 of {stop_time:g} s"
+    if result.diverged:
+        return f"DIVERGED {at}"
+    if result.message.startswith("interrupted"):
+        return f"INTERRUPTED {at}"
+    return f"FAILED {at}: {result.message}"
 
 
 def _output_problems(formats) -> list[str]:
@@ -261,7 +282,7 @@ def _summary(point, experiment, metrics, sources, result, written) -> None:
     print(f"  body acceleration  rms {m['body_acceleration_rms']:.4g} m/s2, "
           f"peak {m['body_acceleration_peak']:.4g} m/s2")
     print(f"  ISO 2631 W_k rms   {m['body_acceleration_wk_rms']:.4g} m/s2, "
-          f"VDV {m['vdv']:.4g} m/s1.75")
+          f"VDV {m['vdv']:.4g} m/s^1.75")
     print(f"  suspension stroke  peak {m['suspension_stroke_peak']:.4g} m; "
           f"tire-load ratio peak {m['tire_load_ratio_peak']:.4g}")
     print(f"  actuator force     rms {m['actuator_force_rms']:.4g} N, "

@@ -69,9 +69,10 @@ def _plt():
     return plt
 
 
-def plot_runs(views: list[RunView], path: str | Path, title: str = "") -> Path:
+def plot_runs(views: list[RunView], path: str | Path, title: str = "", note: str = "") -> Path:
     """Write the figure of the runs ``views`` to ``path``: for one run a colour per signal,
-    for several a colour per run (the second signal of a panel dashed)."""
+    for several a colour per run (the second signal of a panel dashed). ``note``, in red
+    above the title, says what a partial run holds ("INTERRUPTED at t = 2.31 s of 5 s")."""
     plt = _plt()
     fig, axes = plt.subplots(len(PANELS), 1, figsize=(9, 2.0 * len(PANELS)), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
@@ -100,8 +101,11 @@ def plot_runs(views: list[RunView], path: str | Path, title: str = "") -> Path:
         ax.grid(alpha=0.3)
         ax.legend(loc="upper right", fontsize=7)
     axes[-1].set_xlabel("time [s]")
+    if note:
+        title = f"{note}\n{title}" if title else note
     if title:
-        fig.suptitle(title, fontsize=9)
+        fig.suptitle(title, fontsize=9, color="tab:red" if note else "black",
+                     fontweight="bold" if note else "normal")
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
+import sys
 import threading
 import time
 from contextlib import contextmanager
@@ -43,12 +44,15 @@ from distributed.diagnostics.plugin import WorkerPlugin
 from tqdm import tqdm
 
 from cosim.errors import ConfigurationError, CosimError
+from cosim.interrupts import call_with_ctrl_c_blocked, kill
 
 logger = logging.getLogger(__name__)
 
 #: Seconds to wait for a remote scheduler to answer, and for a worker to be there.
 CONNECT_TIMEOUT = 30.0
 WORKER_WAIT_TIMEOUT = 60.0
+#: Seconds to wait for the client and a local cluster to close.
+CLOSE_TIMEOUT = 5.0
 #: Loopback address the local cluster listens on.
 LOCAL_HOST = "127.0.0.1"
 
@@ -131,8 +135,11 @@ def run_remote(task, run, key: str) -> dict:
 
 
 @contextmanager
-def dask_client(scheduler: str | None = None, workers: int | None = None):
-    """A ``distributed.Client`` on ``scheduler``, or on a new local cluster of processes."""
+def dask_client(scheduler: str | None = None, workers: int | None = None,
+                worker_log_level: int | None = None):
+    """A ``distributed.Client`` on ``scheduler``, or on a new local cluster of processes
+    (whose workers never see Ctrl-C, :mod:`cosim.interrupts`; interrupted, they are
+    killed rather than closed one by one)."""
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=CONNECT_TIMEOUT)
@@ -147,15 +154,63 @@ def dask_client(scheduler: str | None = None, workers: int | None = None):
                                          f"after {WORKER_WAIT_TIMEOUT:g} s.") from exc
             yield client
         finally:
-            client.close()
+            with quiet_distributed():
+                client.close()
         return
     n = workers or os.cpu_count() or 1
     if n < 1:
         raise ConfigurationError(f"The number of workers must be >= 1, got {workers}.")
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host=LOCAL_HOST,
-                      dashboard_address=f"{LOCAL_HOST}:0", silence_logs=logging.ERROR) as cluster:
-        with Client(cluster) as client:
-            yield client
+    # The workers' own log: their errors with -v (a failed run is in the table anyway),
+    # otherwise nothing, not even a heartbeat's complaint while the cluster closes.
+    silence = logging.ERROR if worker_log_level is not None and \
+        worker_log_level <= logging.INFO else logging.CRITICAL
+
+    def start():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               host=LOCAL_HOST, dashboard_address=f"{LOCAL_HOST}:0",
+                               silence_logs=silence)
+        try:
+            return cluster, Client(cluster)
+        except BaseException:
+            cluster.close()
+            raise
+
+    cluster, client = call_with_ctrl_c_blocked(start)
+    try:
+        yield client
+    except BaseException:
+        kill(worker_pids(cluster))
+        raise
+    finally:
+        with quiet_distributed():
+            client.close(timeout=CLOSE_TIMEOUT)
+            cluster.close(timeout=CLOSE_TIMEOUT)
+
+
+def worker_pids(cluster) -> list[int]:
+    """The process ids of a local cluster's workers (started by its nannies)."""
+    pids = []
+    for nanny in getattr(cluster, "workers", {}).values():
+        process = getattr(getattr(nanny, "process", None), "process", None)
+        if process is not None and process.pid is not None:
+            pids.append(process.pid)
+    return pids
+
+
+@contextmanager
+def quiet_distributed():
+    """Dask's loggers silent while a cluster closes: a worker's heartbeat that finds the
+    scheduler gone logs a ``CommClosedError`` traceback, which says nothing about the
+    runs (they are all back by then)."""
+    loggers = [logging.getLogger(name) for name in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels):
+            lg.setLevel(level)
 
 
 def _error_record(exc: BaseException) -> dict:
@@ -196,13 +251,14 @@ class DaskRunner:
         self._batches = 0
 
     def __enter__(self) -> "DaskRunner":
-        self._context = dask_client(self.scheduler, self.workers)
+        self._context = dask_client(self.scheduler, self.workers,
+                                    self.distributor.log_level)
         self.client = self._context.__enter__()
         try:
             self.client.register_plugin(self.distributor, name=self.distributor.name)
             info = self.client.scheduler_info()["workers"]
         except BaseException:
-            self.__exit__(None, None, None)
+            self.__exit__(*sys.exc_info())
             raise
         self.n_workers = len(info)
         threaded = [w for w, i in info.items() if i.get("nthreads", 1) > 1]
@@ -260,8 +316,12 @@ class DaskRunner:
                 bar.update()
         except KeyboardInterrupt:
             interrupted = True
-            self.client.cancel(list(futures))
-            logger.warning("interrupted after %d of %d runs", done, len(runs))
+            # A local cluster's workers are killed (closing them one by one takes seconds);
+            # a remote cluster is asked to drop the runs.
+            kill(worker_pids(getattr(self.client, "cluster", None)))
+            with quiet_distributed():
+                self.client.cancel(list(futures))
+            logger.info("interrupted after %d of %d runs", done, len(runs))
         finally:
             bar.close()
         return records, interrupted, time.perf_counter() - submitted

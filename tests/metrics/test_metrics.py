@@ -86,7 +86,7 @@ def test_metric_units_are_those_of_the_documented_table():
     numeric = {n: u for n, u in table.items() if u not in ("bool",)}
     assert {n: METRIC_UNITS[n] for n in numeric} == numeric
     assert set(METRIC_UNITS) <= set(METRIC_NAMES)
-    assert metric_label("vdv") == "vdv [m/s1.75]"
+    assert metric_label("vdv") == "vdv [m/s^1.75]"
     assert metric_label("pr2_satisfied") == "pr2_satisfied"
 
 
