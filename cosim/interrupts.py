@@ -15,6 +15,8 @@ tracker first, so that nothing unblocks SIGINT inside the block.
 
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
 import os
 import signal
 import threading
@@ -23,6 +25,15 @@ from multiprocessing import resource_tracker
 
 #: How often a wait for a worker-starting thread looks for Ctrl-C [s].
 POLL_S = 0.05
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a batch of work; ``done`` holds what was computed (for
+    :func:`map_in_processes` a list in task order, None for a task not done)."""
+
+    def __init__(self, done):
+        super().__init__("interrupted")
+        self.done = done
 
 
 @contextmanager
@@ -50,7 +61,7 @@ def call_with_ctrl_c_blocked(function):
         try:
             with ctrl_c_blocked():
                 box["value"] = function()
-        except BaseException as exc:  # handed to the caller
+        except BaseException as exc:  # noqa: BLE001  (handed to the caller, raised there)
             box["error"] = exc
         finally:
             done.set()
@@ -70,3 +81,46 @@ def kill(pids) -> None:
             os.kill(pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+
+
+def map_in_processes(function, tasks: list, workers: int = 1, *, on_done=None,
+                     was_interrupted=None) -> list:
+    """``function(task)`` for every task, in ``workers`` spawned processes (in this one for
+    1); the results in task order.
+
+    ``on_done(result)`` is called as each result comes back (a progress bar). The worker
+    processes never see Ctrl-C; on Ctrl-C they are killed (not waited for) and
+    :class:`Interrupted` is raised with the results so far. In this process a run that
+    caught Ctrl-C itself (the master stops a run between two steps) returns a partial
+    result: ``was_interrupted(result)`` tells, and it is dropped and the batch stops the
+    same way.
+    """
+    results: list = [None] * len(tasks)
+    if workers == 1:
+        for i, task in enumerate(tasks):
+            result = function(task)
+            if was_interrupted is not None and was_interrupted(result):
+                raise Interrupted(results)
+            results[i] = result
+            if on_done is not None:
+                on_done(result)
+        return results
+    ctx = multiprocessing.get_context("spawn")  # pythonfmu FMUs: one interpreter each
+    pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx)
+    try:
+        with ctrl_c_blocked():  # the pool starts its processes as tasks are submitted
+            futures = {pool.submit(function, task): i for i, task in enumerate(tasks)}
+        for future in concurrent.futures.as_completed(futures):
+            results[futures[future]] = result = future.result()
+            if on_done is not None:
+                on_done(result)
+    except KeyboardInterrupt:
+        # The pool's own processes (a private attribute: the executor has no way to
+        # kill them; shutdown would wait for every run already started).
+        kill(list(getattr(pool, "_processes", None) or {}))
+        # With its processes gone the pool shuts down at once; waiting for it frees its
+        # queues' semaphores (else the resource tracker warns of leaked ones at exit).
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise Interrupted(results) from None
+    pool.shutdown(wait=True)
+    return results

@@ -5,25 +5,26 @@ Writes ``OUT/frequency_response.csv`` for one controller, ``OUT/<controller>/
 frequency_response.csv`` for each of several, the Bode figure
 ``OUT/frequency_response.png`` with every controller overlaid, and
 ``OUT/frequency_response.json`` (the set-up, and per controller and frequency the residue
-and the run's message).
+and the run's message). Interrupted (Ctrl-C), it writes them for the frequencies measured,
+the figure's title and the JSON's ``interrupted`` saying so, and exits with 130.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
 from cosim import defaults
-from cosim.cli.common import (EXIT_OK, PREBUILT_IN, add_study_options, fmu_paths,
-                              non_negative_float, positive_float, positive_int,
-                              subcommand_parser)
+from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN, add_quiet_option,
+                              add_study_options, check_writable, fmu_paths, non_negative_float,
+                              positive_float, positive_int, subcommand_parser, warm_up_plotting)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS
 from cosim.engine.point import point_fmus
 from cosim.engine.results import json_ready
+from cosim.interrupts import Interrupted
 from cosim.study.bode import bode
 from cosim.study.frequency_response import (DEFAULT_AMPLITUDE, DEFAULT_POINTS, DEFAULT_RANGE,
                                             DEFAULT_SETTLE, OUTPUTS, Setup, controller_settings,
@@ -74,6 +75,7 @@ def add_parser(subparsers):
     p.add_argument("--step", type=positive_float, default=defaults.STEP, metavar="SECONDS",
                    help=f"communication step [s] (default: {defaults.STEP:g})")
     add_study_options(p, "frequency_response", PREBUILT_IN)
+    add_quiet_option(p)
     return cmd_frequency_response
 
 
@@ -82,20 +84,32 @@ def cmd_frequency_response(args) -> int:
     setup = Setup(amplitude=args.amplitude, frequency_range=(args.min_frequency,
                                                              args.max_frequency),
                   points=args.points, settle=args.settle, delay=args.delay, step=args.step)
-    out = Path(args.out)
+    out = check_writable(args.out)
     controllers = controller_settings(names, parse_settings(args.set), args.delay)
     fmus = fmu_paths(args.fmu_dir, out, tuple(dict.fromkeys(
         m for name in names for m in point_fmus(name))))
-    responses = measure_all(controllers, setup, fmus, args.workers)
+    warm_up_plotting()
+    interrupted = False
+    try:
+        responses = measure_all(controllers, setup, fmus, args.workers)
+    except Interrupted as exc:  # write what was measured, marked partial
+        interrupted = True
+        responses = {n: r for n, r in exc.done.items() if len(r.frequency)}
+        if not responses:
+            raise
+    n_done = sum(len(r.frequency) for r in responses.values())
+    partial = (f"INTERRUPTED: {n_done} of {setup.points * len(names)} runs measured; "
+               if interrupted else "")
     written = []
     for name, response in responses.items():
-        folder = out if len(responses) == 1 else out / name
+        folder = out if len(names) == 1 else out / name
         written.append(response.write_csv(folder / "frequency_response.csv"))
     label = ", ".join(names)
     written.append(bode(responses, out / "frequency_response.png", setup.plant(),
-                        f"{label}: road amplitude {setup.amplitude * 1e3:g} mm, "
+                        f"{partial}{label}: road amplitude {setup.amplitude * 1e3:g} mm, "
                         f"tau = {setup.delay * 1e3:g} ms, from rest"))
-    info = {"setup": {"amplitude": setup.amplitude, "frequency_range": setup.frequency_range,
+    info = {"interrupted": interrupted,
+            "setup": {"amplitude": setup.amplitude, "frequency_range": setup.frequency_range,
                       "points": setup.points, "settle": setup.settle, "delay": setup.delay,
                       "step": setup.step},
             "controllers": {name: {"parameters": controllers[name],
@@ -106,6 +120,15 @@ def cmd_frequency_response(args) -> int:
     info_path = out / "frequency_response.json"
     info_path.write_text(json.dumps(json_ready(info), indent=2) + "\n")
     written.append(info_path)
+    if not args.quiet:
+        _summary(responses, written, partial)
+    return EXIT_INTERRUPTED if interrupted else EXIT_OK
+
+
+def _summary(responses: dict, written: list, partial: str) -> None:
+    """The peak gain and the largest residue of each controller, on standard output."""
+    if partial:
+        print(partial.rstrip("; ") + "; the files hold the frequencies measured")
     for name, r in responses.items():
         acc = r.gain["body_acceleration"]
         failed = [f"{f:.3g} Hz ({m})" for f, m, a in zip(r.frequency, r.messages, acc)
@@ -121,4 +144,3 @@ def cmd_frequency_response(args) -> int:
               + (" (above 1 %: lengthen --settle or lower --amplitude)"
                  if worst > RESIDUE_WARNING else ""))
     print("wrote " + ", ".join(str(p) for p in written))
-    return EXIT_OK

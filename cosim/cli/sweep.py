@@ -14,8 +14,9 @@ import json
 import logging
 from pathlib import Path
 
-from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, fmu_paths, positive_int,
-                              subcommand_parser)
+from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN,
+                              add_quiet_option, add_worker_options, check_writable, fmu_paths,
+                              show_progress, subcommand_parser, warm_up_plotting)
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
 from cosim.engine.results import json_ready
 from cosim.sweep.checks import required_fmus, validate
@@ -63,18 +64,11 @@ def add_parser(subparsers):
     p.add_argument("--summary-over", action="append", default=[], metavar="NAME",
                    help="replicate key (e.g. seed): write summary.csv with mean, std, min and "
                         "max over it (repeatable)")
-    cluster = p.add_mutually_exclusive_group()
-    cluster.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                         help="worker processes of the local Dask cluster (default: the "
-                              "machine's cores)")
-    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                         help="submit to an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
-                              "(its workers need this project installed)")
+    add_worker_options(p, "runs")
     p.add_argument("--out", default="sweep", metavar="DIR",
                    help="output folder (default: sweep)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=PREBUILT_IN)
+    add_quiet_option(p)
     p.add_argument("--dry-run", action="store_true",
                    help="check the specification and list the runs, without running them")
     return cmd_sweep
@@ -119,6 +113,8 @@ def cmd_sweep(args) -> int:
     """Run the sweep of ``args`` and write its outputs (see the module docstring)."""
     spec = build_spec(args)
     out = Path(args.out)
+    if not args.dry_run:
+        check_writable(out)
     if args.dry_run:
         runs = expand(spec)
         print(f"{len(runs)} runs; swept: {', '.join(spec.swept) or 'nothing'}")
@@ -129,8 +125,9 @@ def cmd_sweep(args) -> int:
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter; failed runs are in the table
         logging.getLogger("distributed").setLevel(logging.ERROR)
+    warm_up_plotting()
     result = run_sweep(spec, fmus, scheduler=args.scheduler, workers=args.workers,
-                       progress=not args.no_progress,
+                       progress=show_progress(args.quiet),
                        worker_log_level=logging.INFO if verbose else logging.CRITICAL)
     out.mkdir(parents=True, exist_ok=True)
     written = [write_runs(result, out / "runs.csv"), plot_sweep(result, out / "sweep.png")]
@@ -146,6 +143,17 @@ def cmd_sweep(args) -> int:
             "run_s": result.run_s, "runs_per_s": rate, "interrupted": result.interrupted}
     (out / "sweep.json").write_text(json.dumps(json_ready(info), indent=2) + "\n")
     written.append(out / "sweep.json")
+    if not args.quiet:
+        _summary(spec, result, rate, written)
+    if result.interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_FAILED if result.n_errors else EXIT_OK
+
+
+def _summary(spec: SweepSpec, result, rate: float, written: list) -> None:
+    """What the sweep did, on standard output."""
+    n = len(result.runs)
+    done = n - result.n_not_run
     count = f"{n}" if done == n else f"{done} of {n}"
     not_run = f", {result.n_not_run} not run (interrupted)" if result.n_not_run else ""
     print(f"{count} runs on {result.n_workers} worker(s) in {result.elapsed_s:.1f} s "
@@ -162,6 +170,3 @@ def cmd_sweep(args) -> int:
             value = f"{mean:.4g}{spread}" if mean is not None else "n/a"
             print(f"  {group}: {metric} = {value} (n = {row['n_used']} of {row['n_runs']})")
     print("wrote " + ", ".join(str(p) for p in written))
-    if result.interrupted:
-        return EXIT_INTERRUPTED
-    return EXIT_FAILED if result.n_errors else EXIT_OK

@@ -18,11 +18,12 @@ from pathlib import Path
 import optuna
 
 from cosim import defaults
-from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, fmu_paths, non_negative_float,
-                              positive_float, positive_int, subcommand_parser)
+from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN, add_quiet_option,
+                              add_worker_options, check_writable, fmu_paths, non_negative_float,
+                              positive_float, positive_int, show_progress, subcommand_parser,
+                              warm_up_plotting)
 from cosim.cli.settings import parse_settings
 from cosim.engine.point import PLANT_PREFIX, POINT_FMUS
-from cosim.errors import ConfigurationError
 from cosim.tuning.evaluate import DEFAULT_FORCE_LIMIT, Limits, Scenario
 from cosim.tuning.outputs import write_outputs
 from cosim.tuning.plot import plot_pareto
@@ -39,7 +40,7 @@ Search a controller's gains with Optuna's NSGA-II for the stated objectives.
 Each trial runs through the FMUs on Dask from rest at 0.75, 1 and 1.25 times the nominal
 delay (the controller's nominal delay held): the nominal run gives the objectives; PR2,
 PR3, the force limit and stability at all three delays are the constraints. The result
-depends on --seed, not on the number of workers. See docs/tuning.md."""
+depends on --sampler-seed, not on the number of workers. See docs/tuning.md."""
 EXAMPLES = """\
   cosim tune                                            ft: a_w and x1 RMS, 200 trials
   cosim tune --controller skyhook --trials 40 --out tune-skyhook
@@ -59,12 +60,13 @@ def add_parser(subparsers):
     p.add_argument("--batch", type=positive_int, default=DEFAULT_BATCH, metavar="N",
                    help="trials asked and run together, the NSGA-II population; the result "
                         f"depends on it, not on the workers (default: {DEFAULT_BATCH})")
-    p.add_argument("--seed", type=int, default=0, metavar="N",
-                   help="seed of the sampler (default: 0)")
+    p.add_argument("--sampler-seed", type=int, default=0, metavar="N",
+                   help="seed of the NSGA-II sampler (default: 0)")
     p.add_argument("--road", default=_SCENARIO.road, metavar="ROAD",
                    help=f"the scenario's road, as for cosim run (default: {_SCENARIO.road})")
-    p.add_argument("--road-seed", type=int, default=_SCENARIO.road_seed, metavar="N",
-                   help=f"seed of a random road (default: {_SCENARIO.road_seed})")
+    p.add_argument("--seed", type=int, default=_SCENARIO.road_seed, metavar="N",
+                   help=f"seed of a random road, as for cosim run (default: "
+                        f"{_SCENARIO.road_seed})")
     p.add_argument("--speed", type=positive_float, default=_SCENARIO.speed,
                    metavar="M_PER_S", help=f"vehicle speed [m/s] (default: {_SCENARIO.speed:g})")
     p.add_argument("--stop-time", type=positive_float, default=_SCENARIO.stop_time,
@@ -83,18 +85,11 @@ def add_parser(subparsers):
                    help="a controller setting held in every trial (a searched gain given "
                         "here is not searched), or plant.NAME (repeatable; the plant starts "
                         "from rest, plant.x1_0=0, unless told)")
-    cluster = p.add_mutually_exclusive_group()
-    cluster.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                         help="worker processes of the local Dask cluster (default: the "
-                              "machine's cores)")
-    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                         help="submit to an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
-                              "(its workers need this project installed)")
+    add_worker_options(p, "trials' runs")
     p.add_argument("--out", default="tuning", metavar="DIR",
                    help="output folder (default: tuning)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="folder with prebuilt FMUs (default: build them into OUT/fmus)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=PREBUILT_IN)
+    add_quiet_option(p)
     return cmd_tune
 
 
@@ -106,12 +101,12 @@ def setup_from(args) -> TuningSetup:
                 if k.startswith(PLANT_PREFIX)}}
     controller = {k: v for k, v in settings.items() if not k.startswith(PLANT_PREFIX)}
     scenario = Scenario(road=args.road, speed=args.speed, stop_time=args.stop_time,
-                        road_seed=args.road_seed, delay=args.delay, step=args.step,
+                        road_seed=args.seed, delay=args.delay, step=args.step,
                         controller_settings=tuple(controller.items()),
                         plant_settings=tuple(plant.items()))
     setup = TuningSetup(controller=args.controller,
                         objectives=tuple(args.objective) or DEFAULT_OBJECTIVES,
-                        trials=args.trials, batch=args.batch, seed=args.seed,
+                        trials=args.trials, batch=args.batch, seed=args.sampler_seed,
                         scenario=scenario, limits=Limits(force=args.force_limit),
                         command=shlex.join(["cosim", *sys.argv[1:]]))
     setup.check()
@@ -120,20 +115,25 @@ def setup_from(args) -> TuningSetup:
 
 def cmd_tune(args) -> int:
     setup = setup_from(args)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ConfigurationError(f"--out {out} is a file; give a folder (it is created if "
-                                 f"missing).")
+    out = check_writable(args.out)
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter, Optuna's line per trial
         logging.getLogger("distributed").setLevel(logging.ERROR)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    warm_up_plotting()
     result = tune(setup, fmus, scheduler=args.scheduler, workers=args.workers,
-                  progress=not args.no_progress,
+                  progress=show_progress(args.quiet),
                   worker_log_level=logging.INFO if verbose else logging.CRITICAL)
     written = write_outputs(result, out)
     written += [plot_pareto(result, out / "pareto.png"), write_report(result, out / "report.md")]
+    if not args.quiet:
+        _summary(result, written, out)
+    return EXIT_INTERRUPTED if result.interrupted else EXIT_OK
+
+
+def _summary(result, written: list, out: Path) -> None:
+    """What the tuning did, on standard output."""
     passive = result.references["passive"]
     print(f"{len(result.trials)} trials ({result.n_runs} runs) on {result.n_workers} "
           f"worker(s) in {result.wall_s:.1f} s: {len(result.feasible)} feasible, Pareto "
@@ -147,4 +147,3 @@ def cmd_tune(args) -> int:
     print("wrote " + ", ".join(str(p) for p in written if p.suffix != ".ssv")
           + f" and {sum(1 for p in written if p.suffix == '.ssv')} parameter sets in "
             f"{out / 'pareto'}")
-    return EXIT_INTERRUPTED if result.interrupted else EXIT_OK

@@ -37,10 +37,8 @@ variation in the window that the first harmonic does not explain.
 
 from __future__ import annotations
 
-import concurrent.futures
 import csv
 import math
-import multiprocessing
 import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -53,6 +51,7 @@ from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
 from cosim.engine.point import RunPoint
 from cosim.errors import ConfigurationError, SettingsError
+from cosim.interrupts import Interrupted, map_in_processes
 from cosim.roads import Road
 from fmu_baseline.model import linear_model
 from fmu_plant.quarter_car import QuarterCarParameters
@@ -294,7 +293,9 @@ def measure_all(controllers: dict[str, dict], setup: Setup, fmus: dict,
                 workers: int | None = None) -> dict[str, FrequencyResponse]:
     """The frequency response of each controller ``{name: FMU parameters}``
     (:func:`controller_settings`): one run per controller and frequency, ``workers``
-    processes at a time (default: the cores)."""
+    processes at a time (default: the cores). Ctrl-C raises
+    :class:`cosim.interrupts.Interrupted` whose ``done`` holds the responses of the
+    frequencies measured."""
     problems = setup.problems()
     if problems:
         raise ConfigurationError(" ".join(problems))
@@ -302,14 +303,18 @@ def measure_all(controllers: dict[str, dict], setup: Setup, fmus: dict,
     tasks = [(name, parameters, ex, setup, fmus) for name, parameters in controllers.items()
              for ex in setup.excitations()]
     workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        results = [measure(task) for task in tasks]
-    else:
-        ctx = multiprocessing.get_context("spawn")  # pythonfmu FMUs: one interpreter each
-        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-            results = list(pool.map(measure, tasks))
+    try:
+        results = map_in_processes(measure, tasks, workers,
+                                   was_interrupted=lambda m: m.message.startswith("interrupted"))
+    except Interrupted as exc:  # Ctrl-C: the responses of the frequencies measured
+        exc.done = _responses(controllers, [m for m in exc.done if m is not None])
+        raise
+    return _responses(controllers, results)
+
+
+def _responses(controllers, measurements: list[Measurement]) -> dict[str, FrequencyResponse]:
     return {name: FrequencyResponse.from_measurements(
-        name, [m for m in results if m.controller == name]) for name in controllers}
+        name, [m for m in measurements if m.controller == name]) for name in controllers}
 
 
 def passive_linear_response(plant: QuarterCarParameters,

@@ -7,8 +7,6 @@ interpreter per process, so separate processes keep runs independent).
 
 from __future__ import annotations
 
-import concurrent.futures
-import multiprocessing
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +16,7 @@ from tqdm import tqdm
 
 from cosim.engine.controllers import SCALAR_DIAGNOSTICS
 from cosim.engine.point import RunPoint, run_point
+from cosim.interrupts import Interrupted, map_in_processes
 
 #: Signals kept from every run for figures and tables.
 KEPT_SIGNALS = ("body_displacement", "body_acceleration", "suspension_stroke", "tire_load_ratio",
@@ -71,24 +70,23 @@ def _worker(args):
 
 def execute_all(runs: list[StudyRun], fmus: dict[str, Path], workers: int | None = None,
                 progress: bool = True, description: str = "runs") -> dict[str, RunOutcome]:
-    """Run every study run, ``workers`` at a time (default: the machine's cores)."""
+    """Run every study run, ``workers`` at a time (default: the machine's cores). Ctrl-C
+    raises :class:`cosim.interrupts.Interrupted` whose ``done`` holds the outcomes of the
+    runs that completed, by key."""
     fmus = {k: str(v) for k, v in fmus.items()}
     workers = workers or os.cpu_count() or 1
-    outcomes: dict[str, RunOutcome] = {}
     bar = tqdm(total=len(runs), desc=description, disable=not progress, unit="run")
     try:
-        if workers == 1:
-            for study_run in runs:
-                outcomes[study_run.key] = execute(study_run, fmus)
-                bar.update()
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with concurrent.futures.ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-                futures = [pool.submit(_worker, (study_run, fmus)) for study_run in runs]
-                for future in concurrent.futures.as_completed(futures):
-                    outcome = future.result()
-                    outcomes[outcome.run.key] = outcome
-                    bar.update()
+        results = map_in_processes(_worker, [(study_run, fmus) for study_run in runs], workers,
+                                   on_done=lambda _: bar.update(), was_interrupted=_interrupted)
+    except Interrupted as exc:
+        exc.done = {o.run.key: o for o in exc.done if o is not None}
+        raise
     finally:
         bar.close()
-    return outcomes
+    return {outcome.run.key: outcome for outcome in results}
+
+
+def _interrupted(outcome: RunOutcome) -> bool:
+    """A run that Ctrl-C stopped half-way (in this process)."""
+    return str(outcome.metrics.get("message", "")).startswith("interrupted")

@@ -96,7 +96,8 @@ def validate(spec: SweepSpec) -> None:
             problems.append(f"summary.over names {key!r}, which is not a [grid] or [zip] key.")
     if spec.n_runs == 0:
         problems.append("The sweep has no runs.")
-    elif not bad_keys & {"controller"}:
+    elif not bad_keys & {"controller", "delay", "speed", "stop_time", "step"}:
+        # (the points are made from the settings: a delay that is not a number has no point)
         problems.extend(_fmu_parameter_problems(spec))
     if problems:
         raise SweepSpecError(problems, spec.source)

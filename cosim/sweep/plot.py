@@ -69,7 +69,8 @@ def what_ran(result: SweepResult) -> str:
     """A title made from the runs themselves: the metric, how many runs, each swept key with
     the values that ran, and the road and controller when they were the same for every run
     (``"body_acceleration_wk_rms [m/s2], 80 runs: delay 8 values 0 ... 0.07; speed 5, 10,
-    15, 20, 25; controller ft, nocomp; road iso8608-C"``)."""
+    15, 20, 25; controller ft, nocomp; road iso8608-C"``); an interrupted sweep says how
+    many ran (``"3 of 8 runs (interrupted)"``)."""
     spec = result.spec
     parts = [f"{k} {_values_text(_unique(_column(result, k)))}" for k in spec.swept]
     for key in ("controller", "road"):
@@ -78,8 +79,10 @@ def what_ran(result: SweepResult) -> str:
             if len(values) == 1:
                 parts.append(f"{key} {values[0]}")
     n = len(result.runs)
-    return (f"{metric_label(spec.plot.metric)}, {n} run{'s' if n != 1 else ''}"
-            + (": " + "; ".join(parts) if parts else ""))
+    count = f"{n} run{'s' if n != 1 else ''}"
+    if result.n_not_run:  # an interrupted sweep: say how many ran
+        count = f"{n - result.n_not_run} of {count} (interrupted)"
+    return f"{metric_label(spec.plot.metric)}, {count}" + (": " + "; ".join(parts) if parts else "")
 
 
 def choose_axes(result: SweepResult) -> tuple[str | None, str | None, list[str]]:

@@ -164,6 +164,33 @@ def _pareto_table(result: TuningResult) -> list[str]:
     return lines
 
 
+def _verdicts(result: TuningResult, passive, untuned, best) -> list[str]:
+    """The report's answers: against passive, the untuned controller and the baselines."""
+    setup, scenario = result.setup, result.setup.scenario
+    name = setup.controller
+    lines = [
+        "## Can it beat passive comfort and keep its displacement advantage?", "",
+        *[line for statement in _answer_passive(result, passive) for line in (statement, "")],
+        f"Untuned ({name} with its defaults): a_w {_aw(untuned)}, x1 RMS {_x1(untuned)}, "
+        + ("feasible." if untuned.feasible else
+           f"infeasible ({', '.join(untuned.violated) or untuned.error})."), "",
+    ]
+    if best is not None:
+        where = (f"parameter set `{ssv_name(best)}`" if best in result.pareto() else
+                 "not on the front of the objectives")
+        lines += [f"Best comfort of all feasible trials: {_describe(best)}, a_w "
+                  f"{_aw(best.evaluation)}, x1 RMS {_x1(best.evaluation)} ({where}); its "
+                  f"run: `{scenario.run_command(name, best.gains)}`.", ""]
+        if name == "ft":
+            lines += [_structure(result, best), ""]
+    baselines = [r for r in REFERENCES if r != "passive" and r != name and r in result.references]
+    if baselines:
+        lines += ["## Against the baselines", ""]
+        lines += [_answer_baseline(result, r, result.references[r], best) for r in baselines]
+        lines.append("")
+    return lines
+
+
 def report_text(result: TuningResult) -> str:
     setup, scenario = result.setup, result.setup.scenario
     name = setup.controller
@@ -185,32 +212,20 @@ def report_text(result: TuningResult) -> str:
         f"{', '.join(setup.objectives)}. Constraints: PR2 tire-load ratio peak < "
         f"{setup.limits.tire_load_ratio:g}, PR3 stroke peak < {setup.limits.stroke:g} m, "
         f"|U| peak ≤ {setup.limits.force:g} N, stable at each of the three delays.", "",
-        f"Search: NSGA-II (Optuna), seed {setup.seed}, {len(result.trials)} trials in "
+        f"Search: NSGA-II (Optuna), sampler seed {setup.seed}, {len(result.trials)} trials in "
         f"batches of {setup.batch}"
         + (" (interrupted)" if result.interrupted else "") + f"; {len(result.feasible)} "
         f"feasible, {infeasible} infeasible"
         + (f" ({', '.join(f'{k} {v}' for k, v in sorted(reasons.items()))})" if reasons else "")
         + f"; Pareto front of {len(result.pareto())}. {result.n_runs} runs on "
         f"{result.n_workers} worker(s) in {result.wall_s:.0f} s.", "",
-        "## Can it beat passive comfort and keep its displacement advantage?", "",
-        *[line for statement in _answer_passive(result, passive) for line in (statement, "")],
-        f"Untuned ({name} with its defaults): a_w {_aw(untuned)}, x1 RMS {_x1(untuned)}, "
-        + ("feasible." if untuned.feasible else
-           f"infeasible ({', '.join(untuned.violated) or untuned.error})."), "",
     ]
-    if best is not None:
-        where = (f"parameter set `{ssv_name(best)}`" if best in result.pareto() else
-                 "not on the front of the objectives")
-        lines += [f"Best comfort of all feasible trials: {_describe(best)}, a_w "
-                  f"{_aw(best.evaluation)}, x1 RMS {_x1(best.evaluation)} ({where}); its "
-                  f"run: `{scenario.run_command(name, best.gains)}`.", ""]
-        if name == "ft":
-            lines += [_structure(result, best), ""]
-    baselines = [r for r in REFERENCES if r != "passive" and r != name and r in result.references]
-    if baselines:
-        lines += ["## Against the baselines", ""]
-        lines += [_answer_baseline(result, r, result.references[r], best) for r in baselines]
-        lines.append("")
+    if result.interrupted:  # a search cut short answers nothing
+        lines += [f"**Interrupted** (Ctrl-C) after {len(result.trials)} of {setup.trials} "
+                  f"trials and {result.n_runs} runs: no verdict is drawn. The tables below "
+                  f"hold what was computed (a reference not run is n/a).", ""]
+    else:
+        lines += _verdicts(result, passive, untuned, best)
     lines += ["## References on the same scenario", "", *_reference_table(result), "",
               "## Pareto front (feasible trials)", "", *_pareto_table(result), ""]
     return "\n".join(lines)

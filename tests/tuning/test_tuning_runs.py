@@ -46,7 +46,7 @@ def tuned(tmp_path_factory, fmu_dir):
     """The same small ft tuning on 2 workers, again on 2, and on 1; and another seed."""
     root = tmp_path_factory.mktemp("tune")
     runs = {"two": ("--workers", "2"), "again": ("--workers", "2"), "one": ("--workers", "1"),
-            "seed": ("--workers", "2", "--seed", "1")}
+            "seed": ("--workers", "2", "--sampler-seed", "1")}
     for name, args in runs.items():
         assert _tune(root / name, fmu_dir, *args) == 0
     return root
