@@ -98,7 +98,10 @@ def map_in_processes(function, tasks: list, workers: int = 1, *, on_done=None,
     results: list = [None] * len(tasks)
     if workers == 1:
         for i, task in enumerate(tasks):
-            result = function(task)
+            try:
+                result = function(task)
+            except KeyboardInterrupt:  # outside a run's steps (loading the FMUs ...)
+                raise Interrupted(results) from None
             if was_interrupted is not None and was_interrupted(result):
                 raise Interrupted(results)
             results[i] = result

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from cosim.build import build_all
-from cosim.cli.common import EXIT_OK, subcommand_parser
+from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 
 HELP = "build the project's FMUs from source"
 DESCRIPTION = """\
@@ -24,6 +24,6 @@ def add_parser(subparsers):
 
 
 def cmd_build(args) -> int:
-    for name, path in build_all(args.out).items():
+    for name, path in build_all(check_writable(args.out)).items():
         print(f"{name}: {path}")
     return EXIT_OK

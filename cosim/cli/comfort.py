@@ -4,11 +4,15 @@ side by side (:mod:`cosim.study.comfort`)."""
 from __future__ import annotations
 
 import dataclasses
+import sys
 
-from cosim.cli.common import (EXIT_OK, add_study_options, non_negative_float, positive_float,
-                              subcommand_parser)
+from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, add_quiet_option, add_study_options,
+                              check_writable, fmu_paths, non_negative_float, positive_float,
+                              show_progress, subcommand_parser)
+from cosim.engine.point import POINT_FMUS
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.interop.ssp import read_ssv
+from cosim.interrupts import Interrupted
 from cosim.study.comfort import ComfortSettings, comfort_runs, run_comfort
 
 HELP = "compare the controllers' comfort and road holding from rest on ISO 8608 roads"
@@ -50,7 +54,7 @@ def add_parser(subparsers):
                         "SSP parameter set, e.g. examples/ft_tuned.ssv from cosim tune) "
                         "(default: none)")
     add_study_options(p, "comfort")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_option(p)
     return cmd_comfort
 
 
@@ -72,7 +76,18 @@ def settings_from(args) -> ComfortSettings:
 
 
 def cmd_comfort(args) -> int:
-    summary = run_comfort(args.out, settings_from(args), args.fmu_dir, not args.quiet)
+    settings = settings_from(args)
+    out = check_writable(args.out)
+    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    try:
+        summary = run_comfort(out, settings, progress=show_progress(args.quiet), fmus=fmus)
+    except Interrupted as exc:
+        print(f"cosim comfort: interrupted after {len(exc.done)} of "
+              f"{len(comfort_runs(settings))} runs; wrote {out / 'runs.csv'} (the runs done, "
+              f"no verdict)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if args.quiet:
+        return EXIT_OK
     for verdict in summary["verdicts"]:
         print(verdict["statement"])
     print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s; wrote {args.out}/report.md, "

@@ -20,6 +20,10 @@ from cosim.errors import ConfigurationError
 from cosim.roads import make_road
 
 
+#: The help of --fmu-dir, the same in every command that runs FMUs.
+PREBUILT_IN = "folder with prebuilt FMUs (default: build them from source into OUT/fmus)"
+
+
 def _number(text: str) -> float:
     try:
         return float(text)
@@ -55,7 +59,7 @@ def positive_int(text: str) -> int:
 
 
 def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=defaults.STOP_TIME,
-                           detect: bool = False) -> None:
+                           detect: bool = False, fmu_help: str | None = None) -> None:
     """The options of one experiment -- road, speed, delay, step, stop time -- with the
     defaults of :mod:`cosim.defaults`, and where the FMUs come from. With ``detect`` every
     default is None, so that the command can tell an option given from one left out (the
@@ -89,9 +93,7 @@ def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=default
     p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default=default("error"),
                    help="a sampled road shorter than the run: error, or hold its last height "
                         "(default: error)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="folder with prebuilt FMUs (default: build them from source into "
-                        "OUT/fmus)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help or PREBUILT_IN)
 
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:
@@ -192,13 +194,8 @@ def subcommand_parser(subparsers, name: str, help: str, description: str,
     return p
 
 
-#: The help of --fmu-dir: studies that build their FMUs, and those that take prebuilt ones.
-BUILD_INTO = "where to build the FMUs (default: OUT/fmus)"
-PREBUILT_IN = "folder with prebuilt FMUs (default: build them into OUT/fmus)"
-
-
 def add_study_options(p: argparse.ArgumentParser, default_out: str,
-                      fmu_help: str = BUILD_INTO) -> None:
+                      fmu_help: str = PREBUILT_IN) -> None:
     """What every study shares: its output folder, its parallel processes, its FMUs."""
     p.add_argument("--out", default=default_out, metavar="DIR",
                    help=f"output folder (default: {default_out})")

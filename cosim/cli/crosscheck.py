@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cosim.cli.common import EXIT_OK, subcommand_parser
+from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 from cosim.interop.crosscheck import write_crosscheck
 
 
@@ -25,7 +25,7 @@ def add_parser(subparsers):
 
 
 def cmd_crosscheck(args) -> int:
-    written = write_crosscheck(args.out)
+    written = write_crosscheck(check_writable(args.out))
     for model, d in written.items():
         print(f"{model}: {d}")
     return EXIT_OK

@@ -6,10 +6,11 @@ from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES
-from cosim.cli.common import EXIT_OK, add_experiment_options, experiment_from, subcommand_parser
+from cosim.cli.common import (EXIT_OK, add_experiment_options, check_writable, experiment_from,
+                              subcommand_parser)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS, controller_parameters, fmu_of
-from cosim.engine.point import RunPoint
+from cosim.engine.point import PLANT_PREFIX, RunPoint
 from cosim.interop.ssp import PARAMETER_SET, components, export_ssp, loop_spec, read_ssv
 
 #: Controllers an SSP can hold: those of a controller FMU (not passive).
@@ -25,7 +26,8 @@ EXAMPLES = """\
   cosim export-ssp                                          the paper's loop on the bump
   cosim export-ssp --controller nocomp --road iso8608-C --out nocomp.ssp
   cosim export-ssp --parameters examples/ft_tuned.ssv --out ft_tuned.ssp
-  python -m fmpy.ssp.simulation build/loop.ssp             (or: libcosim, Ecos, ...)"""
+  python -c "from fmpy.ssp.simulation import simulate_ssp; r = simulate_ssp('build/loop.ssp',
+    stop_time=5, step_size=0.001); print(r[-1])"      run it with fmpy (or libcosim, Ecos)"""
 
 
 def add_parser(subparsers):
@@ -37,21 +39,28 @@ def add_parser(subparsers):
                         f"the BaselineController FMU in the controller's place "
                         f"(default: {defaults.CONTROLLER})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a controller parameter, or an LQR weight lqr_* (repeatable)")
+                   help="a controller parameter, an LQR weight lqr_* or, with plant., a plant "
+                        "parameter (--set plant.x1_0=0), as for cosim run (repeatable)")
     p.add_argument("--parameters", default=None, metavar="FILE.ssv",
                    help="an SSP parameter set file of controller parameters, e.g. a Pareto "
                         "point of cosim tune (DIR/pareto/<trial>.ssv); --set values win "
                         "(default: none)")
     p.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE",
-                   help="a plant parameter (repeatable)")
-    add_experiment_options(p)
+                   help="a plant parameter, the same as --set plant.NAME=VALUE (repeatable)")
+    add_experiment_options(p, fmu_help="folder with prebuilt FMUs to put into the SSP; those "
+                                       "it lacks are built from source into a temporary folder "
+                                       "(default: all built so)")
     return cmd_export_ssp
 
 
 def cmd_export_ssp(args) -> int:
+    settings = parse_settings(args.set)
     controller = {**(read_ssv(args.parameters) if args.parameters else {}),
-                  **parse_settings(args.set)}
-    plant = parse_settings(args.plant_set, "--plant-set")
+                  **{k: v for k, v in settings.items() if not k.startswith(PLANT_PREFIX)}}
+    plant = {**parse_settings(args.plant_set, "--plant-set"),
+             **{k.removeprefix(PLANT_PREFIX): v for k, v in settings.items()
+                if k.startswith(PLANT_PREFIX)}}
+    check_writable(args.out, kind="file")
     RunPoint(road=args.road, controller=args.controller, delay=args.delay, speed=args.speed,
              seed=args.seed, stop_time=args.stop_time, step=args.step,
              parameters=tuple(controller.items()), plant_parameters=tuple(plant.items()),

@@ -6,7 +6,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from cosim.cli.common import EXIT_OK, subcommand_parser
+from matplotlib.backend_bases import FigureCanvasBase
+
+from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 from cosim.engine.outputs import FILE_NAMES, units_sidecar
 from cosim.errors import ConfigurationError
 from cosim.study.run_figure import plot_runs, view_of_file
@@ -27,7 +29,8 @@ def add_parser(subparsers):
     p = subcommand_parser(subparsers, "plot", HELP, DESCRIPTION, EXAMPLES)
     p.add_argument("runs", nargs="+", metavar="DIR", help="a folder written by cosim run")
     p.add_argument("--out", default="runs.png", metavar="FILE",
-                   help="the figure (default: runs.png)")
+                   help="the figure; its suffix gives the format (png, pdf, svg ...; .png "
+                        "added to a name without one) (default: runs.png)")
     p.add_argument("--label", action="append", default=[], metavar="TEXT",
                    help="a legend label per folder, in order (default: the folder's "
                         "controller and name)")
@@ -43,10 +46,24 @@ def _result_file(folder: Path) -> Path:
                              f" is it a folder written by cosim run?")
 
 
+def figure_path(out: str) -> Path:
+    """The file ``--out`` names: ``.png`` added to a name without a suffix (as matplotlib
+    would, silently), a suffix matplotlib cannot write refused."""
+    path = Path(out)
+    if not path.suffix:
+        return path.with_name(path.name + ".png")
+    formats = FigureCanvasBase.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        raise ConfigurationError(f"--out {out}: cannot draw a figure as {path.suffix!r}; use "
+                                 f"one of {', '.join('.' + f for f in sorted(formats))}.")
+    return path
+
+
 def cmd_plot(args) -> int:
     if args.label and len(args.label) != len(args.runs):
         raise ConfigurationError(f"--label given {len(args.label)} times for {len(args.runs)} "
                                  f"folders; give one per folder or none.")
+    out = check_writable(figure_path(args.out), kind="file")
     views = []
     for i, folder in enumerate(map(Path, args.runs)):
         path = _result_file(folder)
@@ -60,5 +77,5 @@ def cmd_plot(args) -> int:
         label = args.label[i] if args.label else f"{settings.get('controller', '?')} " \
                                                  f"({folder.name})"
         views.append(view_of_file(label, path, units, rows, step))
-    print(f"wrote {plot_runs(views, args.out)}")
+    print(f"wrote {plot_runs(views, out)}")
     return EXIT_OK

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
-from cosim.cli.common import EXIT_OK, add_study_options, subcommand_parser
+from cosim.cli.common import (EXIT_OK, add_quiet_option, add_study_options, check_writable,
+                              fmu_paths, show_progress, subcommand_parser)
 from cosim.study.reproduce import Settings, run_reproduction
 
 HELP = "run the paper's section IV comparison and write the figures, tables and report"
@@ -25,6 +25,7 @@ def add_parser(subparsers):
     add_study_options(p, "reproduction")
     p.add_argument("--quick", action="store_true",
                    help="a short version: 2 s runs and a coarse delay grid")
+    add_quiet_option(p)
     return cmd_reproduce
 
 
@@ -32,8 +33,11 @@ def cmd_reproduce(args) -> int:
     settings = Settings.quick() if args.quick else Settings()
     if args.workers is not None:
         settings = dataclasses.replace(settings, workers=args.workers)
-    summary = run_reproduction(args.out, settings, fmu_dir=args.fmu_dir)
-    out = Path(args.out)
+    out = check_writable(args.out)
+    summary = run_reproduction(out, settings, progress=show_progress(args.quiet),
+                               fmus=fmu_paths(args.fmu_dir, out))
+    if args.quiet:
+        return EXIT_OK
     print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s")
     for claim in summary["claims"]:
         print(f"  {claim['id']} ({claim['figure']}): {claim['verdict']}")

@@ -35,6 +35,7 @@ from cosim.build.fmus import build_fmu
 from cosim.defaults import DELAY, Z_MAX
 from cosim.engine.point import POINT_FMUS, RunPoint
 from cosim.engine.results import json_ready
+from cosim.interrupts import Interrupted
 from cosim.study import figures
 from cosim.study.report import REL_TOL, cell
 from cosim.study.runner import StudyRun, execute_all
@@ -235,17 +236,26 @@ def markdown(cells: list[Cell], found: list[dict], settings: ComfortSettings,
 
 
 def run_comfort(out: str | Path = "comfort", settings: ComfortSettings | None = None,
-                fmu_dir: str | Path | None = None, progress: bool = True) -> dict:
+                fmu_dir: str | Path | None = None, progress: bool = True,
+                fmus: dict | None = None) -> dict:
     """Run the study and write ``OUT/report.md``, ``OUT/runs.csv`` (one row per run),
     ``OUT/summary.csv`` (one row per controller and condition), ``OUT/comfort.json`` and
-    ``OUT/figures/comfort_pareto.png``; return the summary."""
+    ``OUT/figures/comfort_pareto.png``; return the summary. The FMUs: ``fmus`` (prebuilt,
+    by model identifier), or built into ``fmu_dir`` (default ``OUT/fmus``). Ctrl-C writes
+    ``OUT/runs.csv`` of the runs done and raises :class:`cosim.interrupts.Interrupted`."""
     settings = settings or ComfortSettings()
     out = Path(out)
     started = time.perf_counter()
-    folder = Path(fmu_dir) if fmu_dir else out / "fmus"
-    fmus = {name: build_fmu(name, folder) for name in POINT_FMUS}
+    if fmus is None:
+        folder = Path(fmu_dir) if fmu_dir else out / "fmus"
+        fmus = {name: build_fmu(name, folder) for name in POINT_FMUS}
     runs = comfort_runs(settings)
-    outcomes = execute_all(runs, fmus, settings.workers, progress, "comfort")
+    try:
+        outcomes = execute_all(runs, fmus, settings.workers, progress, "comfort")
+    except Interrupted as exc:  # keep what was computed
+        out.mkdir(parents=True, exist_ok=True)
+        _write_runs(out / "runs.csv", [r for r in runs if r.key in exc.done], exc.done)
+        raise
     cells = summarise(outcomes, settings)
     found = verdicts(cells, settings)
     elapsed = time.perf_counter() - started

@@ -206,13 +206,17 @@ def write_tables(rows: list[dict], out: Path) -> None:
 
 
 def run_reproduction(out: str | Path = "reproduction", settings: Settings | None = None,
-                     fmu_dir: str | Path | None = None, progress: bool = True) -> dict:
-    """Run everything of the module docstring and write its outputs; return the summary."""
+                     fmu_dir: str | Path | None = None, progress: bool = True,
+                     fmus: dict | None = None) -> dict:
+    """Run everything of the module docstring and write its outputs; return the summary.
+    The FMUs: ``fmus`` (prebuilt, by model identifier), or built into ``fmu_dir`` (default
+    ``OUT/fmus``)."""
     settings = settings or Settings()
     out = Path(out)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     start = _time.perf_counter()
-    fmus = build_all(Path(fmu_dir) if fmu_dir else out / "fmus")
+    if fmus is None:
+        fmus = build_all(Path(fmu_dir) if fmu_dir else out / "fmus")
     # -- the baselines' runs (cosim.study.baselines) join the paper's ----------------------
     runs = paper_runs(settings) + baseline_runs(settings, ROADS)
     outcomes = execute_all(runs, fmus, settings.workers, progress, "reproduce")
