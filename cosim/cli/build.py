@@ -24,6 +24,7 @@ def add_parser(subparsers):
 
 
 def cmd_build(args) -> int:
-    for name, path in build_all(check_writable(args.out)).items():
+    check_writable(args.out)
+    for name, path in build_all(args.out).items():
         print(f"{name}: {path}")
     return EXIT_OK

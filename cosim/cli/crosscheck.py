@@ -25,7 +25,8 @@ def add_parser(subparsers):
 
 
 def cmd_crosscheck(args) -> int:
-    written = write_crosscheck(check_writable(args.out))
+    check_writable(args.out)
+    written = write_crosscheck(args.out)
     for model, d in written.items():
         print(f"{model}: {d}")
     return EXIT_OK
