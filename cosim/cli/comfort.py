@@ -80,7 +80,7 @@ def cmd_comfort(args) -> int:
     out = check_writable(args.out)
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
     try:
-        summary = run_comfort(out, settings, progress=show_progress(args.quiet), fmus=fmus)
+        summary = run_comfort(out, settings, progress=show_progress(args), fmus=fmus)
     except Interrupted as exc:
         print(f"cosim comfort: interrupted after {len(exc.done)} of "
               f"{len(comfort_runs(settings))} runs; wrote {out / 'runs.csv'} (the runs done, "

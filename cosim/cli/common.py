@@ -98,16 +98,18 @@ def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=default
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:
     """``-q/--quiet``, the same in every command: no progress bar and no summary (errors
-    are still printed). ``--no-progress``, its former name in sweep and tune, is kept
-    as a hidden alias."""
+    are still printed). ``--no-progress`` of sweep and tune, deprecated, is kept hidden
+    with its former meaning: no progress bar (the summary still printed)."""
     p.add_argument("-q", "--quiet", action="store_true",
                    help="no progress bar and no summary (errors are still printed)")
-    p.add_argument("--no-progress", dest="quiet", action="store_true", help=argparse.SUPPRESS)
+    p.add_argument("--no-progress", action="store_true", help=argparse.SUPPRESS)
 
 
-def show_progress(quiet: bool) -> bool:
-    """Whether to draw a progress bar: on a terminal and not told to be quiet (a bar
-    redrawn with ``\\r`` into a file or a pipe is a heap of frames)."""
+def show_progress(args) -> bool:
+    """Whether to draw a progress bar for the options ``args``: on a terminal, and neither
+    ``--quiet`` nor ``--no-progress`` given (a bar redrawn with ``\\r`` into a file or a
+    pipe is a heap of frames)."""
+    quiet = getattr(args, "quiet", False) or getattr(args, "no_progress", False)
     return not quiet and sys.stderr.isatty()
 
 

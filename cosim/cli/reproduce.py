@@ -34,7 +34,7 @@ def cmd_reproduce(args) -> int:
     if args.workers is not None:
         settings = dataclasses.replace(settings, workers=args.workers)
     out = check_writable(args.out)
-    summary = run_reproduction(out, settings, progress=show_progress(args.quiet),
+    summary = run_reproduction(out, settings, progress=show_progress(args),
                                fmus=fmu_paths(args.fmu_dir, out))
     if args.quiet:
         return EXIT_OK

@@ -171,10 +171,10 @@ def _road_record(point: RunPoint, road) -> dict:
     return record
 
 
-def _progress(quiet: bool, stop_time: float):
+def _progress(args, stop_time: float):
     """A bar of simulated time on a terminal, shown once a run takes over a second."""
     bar = tqdm(total=stop_time, unit="s", desc="simulated", delay=1.0, leave=False,
-               disable=not show_progress(quiet),
+               disable=not show_progress(args),
                bar_format="{desc}: {n:.1f}/{total:g} s |{bar}| {elapsed}<{remaining}")
     return bar, lambda t: bar.update(t - bar.n)
 
@@ -216,7 +216,7 @@ def cmd_run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     if values["plot"]:
         warm_up_plotting()
-    bar, progress = _progress(args.quiet, point.stop_time)
+    bar, progress = _progress(args, point.stop_time)
     try:
         result = run_point(point, fmus, keep_in_memory=False,
                            controller_outputs=None if values["record_weights"]

@@ -127,7 +127,7 @@ def cmd_sweep(args) -> int:
         logging.getLogger("distributed").setLevel(logging.ERROR)
     warm_up_plotting()
     result = run_sweep(spec, fmus, scheduler=args.scheduler, workers=args.workers,
-                       progress=show_progress(args.quiet),
+                       progress=show_progress(args),
                        worker_log_level=logging.INFO if verbose else logging.CRITICAL)
     out.mkdir(parents=True, exist_ok=True)
     written = [write_runs(result, out / "runs.csv"), plot_sweep(result, out / "sweep.png")]

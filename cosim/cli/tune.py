@@ -123,7 +123,7 @@ def cmd_tune(args) -> int:
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
     warm_up_plotting()
     result = tune(setup, fmus, scheduler=args.scheduler, workers=args.workers,
-                  progress=show_progress(args.quiet),
+                  progress=show_progress(args),
                   worker_log_level=logging.INFO if verbose else logging.CRITICAL)
     written = write_outputs(result, out)
     written += [plot_pareto(result, out / "pareto.png"), write_report(result, out / "report.md")]

@@ -273,6 +273,13 @@ class DaskRunner:
             return context.__exit__(*exc_info)
         return False
 
+    def stop(self, futures=()) -> None:
+        """After Ctrl-C: kill a local cluster's workers (closing them one by one takes
+        seconds), or ask a remote cluster to drop ``futures``. No batch runs after it."""
+        kill(worker_pids(getattr(self.client, "cluster", None)))
+        with quiet_distributed():
+            self.client.cancel(list(futures))
+
     def map(self, task, runs: list, *, progress: bool = False, desc: str = "runs"):
         """Run ``task(run, fmus)`` for every run (an object with an ``index``, such as a
         :class:`cosim.sweep.spec.SweepRun`) on the cluster; ``task`` (a module-level
@@ -316,11 +323,7 @@ class DaskRunner:
                 bar.update()
         except KeyboardInterrupt:
             interrupted = True
-            # A local cluster's workers are killed (closing them one by one takes seconds);
-            # a remote cluster is asked to drop the runs.
-            kill(worker_pids(getattr(self.client, "cluster", None)))
-            with quiet_distributed():
-                self.client.cancel(list(futures))
+            self.stop(list(futures))
             logger.info("interrupted after %d of %d runs", done, len(runs))
         finally:
             bar.close()

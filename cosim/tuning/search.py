@@ -211,26 +211,39 @@ def tune(setup: TuningSetup, fmus: dict, *, scheduler: str | None = None,
             _count(result, records, run_s)
             result.references = {label: evaluate(group, setup.limits) for label, group in
                                  zip(references, _group(records))}
-            while not interrupted and len(result.trials) < setup.trials:
-                n = min(setup.batch, setup.trials - len(result.trials))
-                asked = [study.ask(distributions) for _ in range(n)]
-                settings = [(setup.controller, dict(t.params), True) for t in asked]
-                runs = _runs(setup, settings, result.n_runs)
-                records, interrupted, run_s = runner.map(execute_run, runs)
-                _count(result, records, run_s)
-                if interrupted:
-                    break
-                for trial, (_, gains, _), group in zip(asked, settings, _group(records)):
-                    evaluation = evaluate(group, setup.limits)
-                    _tell(study, trial, evaluation, setup.objectives)
-                    result.trials.append(Trial(trial.number, gains, evaluation))
-                bar.update(n)
-                bar.set_postfix(feasible=len(result.feasible))
+            try:
+                interrupted = interrupted or _search(setup, study, distributions, runner, result,
+                                                     bar)
+            except KeyboardInterrupt:  # between two batches: the trials told are kept
+                runner.stop()
+                interrupted = True
             result.interrupted = interrupted
     finally:
         bar.close()
     result.wall_s = time.perf_counter() - started
     return result
+
+
+def _search(setup: TuningSetup, study, distributions, runner, result: TuningResult,
+            bar) -> bool:
+    """Ask, run and tell batches of trials until there are ``setup.trials``; True if Ctrl-C
+    stopped a batch (its trials are not told)."""
+    while len(result.trials) < setup.trials:
+        n = min(setup.batch, setup.trials - len(result.trials))
+        asked = [study.ask(distributions) for _ in range(n)]
+        settings = [(setup.controller, dict(t.params), True) for t in asked]
+        runs = _runs(setup, settings, result.n_runs)
+        records, interrupted, run_s = runner.map(execute_run, runs)
+        _count(result, records, run_s)
+        if interrupted:
+            return True
+        for trial, (_, gains, _), group in zip(asked, settings, _group(records)):
+            evaluation = evaluate(group, setup.limits)
+            _tell(study, trial, evaluation, setup.objectives)
+            result.trials.append(Trial(trial.number, gains, evaluation))
+        bar.update(n)
+        bar.set_postfix(feasible=len(result.feasible))
+    return False
 
 
 def _count(result: TuningResult, records: list, run_s: float) -> None:

@@ -119,8 +119,7 @@ def test_quiet_and_fmu_dir_mean_the_same_everywhere(command):
     sub = _subparser(command)
     options = {o: a for a in sub._actions for o in a.option_strings}
     assert options["-q"] is options["--quiet"] and options["-q"].dest == "quiet"
-    assert options["--no-progress"].dest == "quiet"  # the former name, hidden
-    assert "--no-progress" not in sub.format_help()
+    assert "--no-progress" in options and "--no-progress" not in sub.format_help()
     assert options["--fmu-dir"].help == common.PREBUILT_IN
 
 
@@ -169,10 +168,15 @@ def test_plot_prints_the_file_it_wrote_and_the_vdv_unit(tmp_path, fmus, capsys):
 
 
 def test_progress_is_shown_only_on_a_terminal(monkeypatch):
+    def options(*argv):
+        return _subparser("sweep").parse_args(["--grid", "delay=0", *argv])
+
     monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
-    assert common.show_progress(False) and not common.show_progress(True)
+    assert common.show_progress(options())
+    assert not common.show_progress(options("-q"))
+    assert not common.show_progress(options("--no-progress"))
     monkeypatch.setattr(sys.stderr, "isatty", lambda: False)
-    assert not common.show_progress(False)
+    assert not common.show_progress(options())
 
 
 @pytest.mark.integration

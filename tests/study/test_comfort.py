@@ -63,7 +63,7 @@ def test_a_controller_beats_passive_only_beyond_the_spread_of_the_seeds():
 def test_a_short_study_through_the_fmus(tmp_path, fmus, capsys):
     out = tmp_path / "comfort"
     code = main(["comfort", "--classes", "C", "--speeds", "20", "--seeds", "0,1",
-                 "--stop-time", "5", "--quiet", "--out", str(out),
+                 "--stop-time", "5", "--out", str(out),
                  "--tuned", str(REPO / "examples" / "ft_tuned.ssv"),
                  "--fmu-dir", str(fmus["QuarterCarPlant"].parent)])
     assert code == 0
