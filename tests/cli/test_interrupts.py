@@ -64,9 +64,9 @@ class Command:
     def workers(self) -> list[psutil.Process]:
         return psutil.Process(self.proc.pid).children(recursive=True)
 
-    def interrupt(self) -> tuple[float, str, str, list[int]]:
-        """Ctrl-C to the group; ``(seconds to exit, stdout, stderr, worker pids)``."""
-        pids = [p.pid for p in self.workers()]
+    def interrupt(self) -> tuple[float, str, str, list]:
+        """Ctrl-C to the group; ``(seconds to exit, stdout, stderr, its child processes)``."""
+        pids = self.workers()
         sent = time.monotonic()
         os.killpg(self.proc.pid, signal.SIGINT)
         out = self.proc.stdout.read()
@@ -76,13 +76,14 @@ class Command:
         return took, out, "".join(self.err), pids
 
 
-def _check_stopped(cmd: Command, took: float, err: str, pids: list[int]) -> None:
+def _check_stopped(cmd: Command, took: float, err: str, children: list) -> None:
     assert cmd.proc.returncode == 130, err
     assert took < stop_limit(), f"{took:.2f} s to stop"
     assert "Traceback" not in err and "\r" not in err, err
-    for pid in pids:  # the workers are gone too
-        assert not psutil.pid_exists(pid) or psutil.Process(pid).status() == \
-            psutil.STATUS_ZOMBIE, pid
+    # The workers are gone too (killed; the resource tracker leaves once its parent has).
+    _, alive = psutil.wait_procs(children, timeout=stop_limit())
+    assert not [p for p in alive if p.status() != psutil.STATUS_ZOMBIE], \
+        [" ".join(p.cmdline()) for p in alive]
 
 
 def _has_workers(cmd: Command, n: int):
