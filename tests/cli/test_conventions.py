@@ -187,7 +187,7 @@ def test_a_sweep_into_a_file_leaves_no_progress_frames(tmp_path, fmus):
                           cwd=tmp_path, capture_output=True, text=True, timeout=300,
                           check=False)
     assert proc.returncode == 0, proc.stderr
-    assert "\r" not in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stderr == ""  # no progress frames, no Dask chatter
     assert proc.stdout.startswith("2 runs on 1 worker(s)")
 
 

@@ -144,3 +144,15 @@ def test_bad_settings_are_listed_at_once_and_nothing_is_written(tmp_path, fmu_di
     assert "plant.m_s = -1 kg is out of range" in err
     assert "The batch (NSGA-II population) must be >= 2, got 1." in err
     assert not out.exists()
+
+
+def test_a_successful_tuning_prints_its_summary_and_nothing_else(tmp_path, fmu_dir):
+    """Nothing on stderr: no Dask heartbeat's CommClosedError while the cluster closes, no
+    progress frames into a file (issue 20, 3.11)."""
+    proc = subprocess.run([sys.executable, "-m", "cosim", "tune", "--trials", "4", "--batch",
+                           "2", "--stop-time", "1", "--workers", "2", "--fmu-dir", fmu_dir,
+                           "--out", "t"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=600, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
+    assert proc.stdout.startswith("4 trials (")
