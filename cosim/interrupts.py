@@ -23,7 +23,9 @@ import threading
 from contextlib import contextmanager
 from multiprocessing import resource_tracker
 
-#: How often a wait for a worker-starting thread looks for Ctrl-C [s].
+#: How often a wait looks for Ctrl-C [s]. A signal that the kernel hands to another thread
+#: than the main one is only seen when the main thread runs: a wait without a timeout would
+#: see it when the next result comes, seconds later.
 POLL_S = 0.05
 
 
@@ -37,11 +39,13 @@ class Interrupted(KeyboardInterrupt):
 
 
 @contextmanager
-def ctrl_c_blocked():
+def ctrl_c_blocked(processes: bool = True):
     """SIGINT blocked in this thread inside the block: the threads and processes started
     in it never see Ctrl-C; one pressed meanwhile reaches this thread when the block ends
-    (use it for what takes milliseconds, such as submitting to a process pool)."""
-    resource_tracker.ensure_running()
+    (use it for what takes milliseconds, such as submitting to a process pool). Without
+    ``processes`` (only threads are started) the resource tracker is not started first."""
+    if processes:
+        resource_tracker.ensure_running()
     previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
@@ -72,6 +76,15 @@ def call_with_ctrl_c_blocked(function):
     if "error" in box:
         raise box["error"]
     return box["value"]
+
+
+def start_thread(target, name: str) -> threading.Thread:
+    """A daemon thread running ``target`` that never receives Ctrl-C (so that the kernel
+    hands it to the main thread)."""
+    thread = threading.Thread(target=target, name=name, daemon=True)
+    with ctrl_c_blocked(processes=False):
+        thread.start()
+    return thread
 
 
 def kill(pids) -> None:
@@ -113,10 +126,14 @@ def map_in_processes(function, tasks: list, workers: int = 1, *, on_done=None,
     try:
         with ctrl_c_blocked():  # the pool starts its processes as tasks are submitted
             futures = {pool.submit(function, task): i for i, task in enumerate(tasks)}
-        for future in concurrent.futures.as_completed(futures):
-            results[futures[future]] = result = future.result()
-            if on_done is not None:
-                on_done(result)
+        pending = set(futures)
+        while pending:
+            done, pending = concurrent.futures.wait(
+                pending, timeout=POLL_S, return_when=concurrent.futures.FIRST_COMPLETED)
+            for future in done:
+                results[futures[future]] = result = future.result()
+                if on_done is not None:
+                    on_done(result)
     except KeyboardInterrupt:
         # The pool's own processes (a private attribute: the executor has no way to
         # kill them; shutdown would wait for every run already started).

@@ -8,7 +8,6 @@ import math
 import os
 import sys
 import tempfile
-import threading
 from pathlib import Path
 
 from cosim import defaults
@@ -17,6 +16,7 @@ from cosim.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE  
 from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.outputs import FILE_NAMES
 from cosim.errors import ConfigurationError
+from cosim.interrupts import start_thread
 from cosim.roads import make_road
 
 
@@ -123,7 +123,7 @@ def warm_up_plotting() -> None:
         matplotlib.use("Agg")
         import matplotlib.pyplot  # loaded for later
 
-    threading.Thread(target=target, name="cosim-import-matplotlib", daemon=True).start()
+    start_thread(target, "cosim-import-matplotlib")
 
 
 def add_worker_options(p: argparse.ArgumentParser, what: str = "runs") -> None:

@@ -43,9 +43,14 @@ class Command:
     """A ``cosim`` command in its own session, its stderr read as it comes."""
 
     def __init__(self, args, cwd):
+        # Its own temporary folder: the Dask workers' scratch space, where they cache the
+        # FMUs when they are ready to run (:func:`_dask_ready`).
+        self.tmp = Path(cwd) / "tmp"
+        self.tmp.mkdir()
         self.proc = subprocess.Popen([sys.executable, "-m", "cosim", *args], cwd=cwd,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                     text=True, start_new_session=True)
+                                     text=True, start_new_session=True,
+                                     env={**os.environ, "TMPDIR": str(self.tmp)})
         self.err: list[str] = []
         self.reader = threading.Thread(target=self._read, daemon=True)
         self.reader.start()
@@ -86,6 +91,12 @@ def _check_stopped(cmd: Command, took: float, err: str, children: list) -> None:
         [" ".join(p.cmdline()) for p in alive]
 
 
+def _dask_ready(cmd: Command, n: int):
+    """Whether ``n`` Dask workers hold the FMUs: the runs are submitted next."""
+    return lambda: len(list(cmd.tmp.glob("dask-scratch-space/*/cosim-fmus/*/"
+                                         "QuarterCarPlant.fmu"))) >= n
+
+
 def _has_workers(cmd: Command, n: int):
     """Whether ``n`` worker processes run (spawned by multiprocessing, for a process pool or
     the Dask nannies; its resource tracker is not one)."""
@@ -123,8 +134,8 @@ def test_an_interrupted_sweep_writes_the_runs_done_and_says_how_many(tmp_path, f
     cmd = Command(["sweep", "--grid", "delay=0.01,0.02,0.03,0.04,0.05,0.06", "--set",
                    "road=iso8608-C", "--set", "stop_time=30", "--workers", "2", "--out", "s",
                    "--fmu-dir", fmu_dir], tmp_path)
-    cmd.wait_for(_has_workers(cmd, 2), "Dask workers")
-    time.sleep(3.0)  # the FMUs sent, the runs going
+    cmd.wait_for(_dask_ready(cmd, 2), "Dask workers with the FMUs")
+    time.sleep(2.0)  # the runs going
     took, out, err, pids = cmd.interrupt()
     _check_stopped(cmd, took, err, pids)
     info = json.loads((tmp_path / "s" / "sweep.json").read_text())
@@ -136,8 +147,8 @@ def test_an_interrupted_sweep_writes_the_runs_done_and_says_how_many(tmp_path, f
 def test_an_interrupted_tuning_draws_no_verdict(tmp_path, fmu_dir):
     cmd = Command(["tune", "--trials", "40", "--batch", "4", "--stop-time", "3", "--workers",
                    "2", "--out", "t", "--fmu-dir", fmu_dir], tmp_path)
-    cmd.wait_for(_has_workers(cmd, 2), "Dask workers")
-    time.sleep(3.0)
+    cmd.wait_for(_dask_ready(cmd, 2), "Dask workers with the FMUs")
+    time.sleep(2.0)
     took, _, err, pids = cmd.interrupt()
     _check_stopped(cmd, took, err, pids)
     info = json.loads((tmp_path / "t" / "tune.json").read_text())
