@@ -9,8 +9,7 @@ import sys
 
 import pytest
 
-from cosim.interrupts import (Interrupted, call_with_ctrl_c_blocked, ctrl_c_blocked,
-                              map_in_processes)
+from cosim.interrupts import Interrupted, call_with_ctrl_c_blocked, ctrl_c_blocked, map_in_processes
 
 #: A child that prints the signals blocked in it.
 SHOW_MASK = [sys.executable, "-c",
