@@ -7,7 +7,7 @@ from pathlib import Path
 
 from cosim.build import build_all
 from cosim.build.native import build_native_all, native_supported
-from cosim.cli.common import EXIT_OK, subcommand_parser
+from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 from cosim.errors import ConfigurationError
 
 HELP = "build the project's FMUs from source"
@@ -37,6 +37,7 @@ def add_parser(subparsers):
 
 
 def cmd_build(args) -> int:
+    check_writable(args.out)
     flavour = args.fmus
     why = native_supported()
     if flavour is None:

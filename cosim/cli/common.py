@@ -1,24 +1,27 @@
-"""What every ``cosim`` subcommand shares: exit codes, option types, the FMUs it runs.
-
-Exit codes: 0 success; 1 a failure while running (an FMU failed, a run of a sweep failed),
-after writing what was computed; 2 a user mistake (bad options, files, settings), before
-anything runs; 130 interrupted (Ctrl-C), after writing what was computed.
-"""
+"""What every ``cosim`` subcommand shares: exit codes (:mod:`cosim.cli.exits`), option types
+and shared options, the check of an output path, progress bars, the FMUs it runs."""
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
+import sys
+import tempfile
 from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES, build_fmu
+from cosim.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE  # noqa: F401
 from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.outputs import FILE_NAMES
 from cosim.errors import ConfigurationError
+from cosim.interrupts import start_thread
 from cosim.roads import make_road
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+#: The help of --fmu-dir, the same in every command that runs FMUs.
+PREBUILT_IN = "folder with prebuilt FMUs (default: build them from source into OUT/fmus)"
 
 
 def _number(text: str) -> float:
@@ -56,7 +59,7 @@ def positive_int(text: str) -> int:
 
 
 def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=defaults.STOP_TIME,
-                           detect: bool = False) -> None:
+                           detect: bool = False, fmu_help: str | None = None) -> None:
     """The options of one experiment -- road, speed, delay, step, stop time -- with the
     defaults of :mod:`cosim.defaults`, and where the FMUs come from. With ``detect`` every
     default is None, so that the command can tell an option given from one left out (the
@@ -90,9 +93,81 @@ def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=default
     p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default=default("error"),
                    help="a sampled road shorter than the run: error, or hold its last height "
                         "(default: error)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR",
-                   help="folder with prebuilt FMUs (default: build them from source into "
-                        "OUT/fmus)")
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help or PREBUILT_IN)
+
+
+def add_quiet_option(p: argparse.ArgumentParser) -> None:
+    """``-q/--quiet``, the same in every command: no progress bar and no summary (errors
+    are still printed). ``--no-progress`` of sweep and tune, deprecated, is kept hidden
+    with its former meaning: no progress bar (the summary still printed)."""
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress bar and no summary (errors are still printed)")
+    p.add_argument("--no-progress", action="store_true", help=argparse.SUPPRESS)
+
+
+def show_progress(args) -> bool:
+    """Whether to draw a progress bar for the options ``args``: on a terminal, and neither
+    ``--quiet`` nor ``--no-progress`` given (a bar redrawn with ``\\r`` into a file or a
+    pipe is a heap of frames)."""
+    quiet = getattr(args, "quiet", False) or getattr(args, "no_progress", False)
+    return not quiet and sys.stderr.isatty()
+
+
+def warm_up_plotting() -> None:
+    """Import matplotlib (with its Agg backend) in a background thread while the command
+    works: a command interrupted by Ctrl-C draws the figure of what it computed, and
+    should not spend a second importing matplotlib then."""
+    def target():
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot  # loaded for later
+
+    start_thread(target, "cosim-import-matplotlib")
+
+
+def add_worker_options(p: argparse.ArgumentParser, what: str = "runs") -> None:
+    """``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS`` (an existing one),
+    one of the two, for the commands that run on Dask (sweep, tune)."""
+    cluster = p.add_mutually_exclusive_group()
+    cluster.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                         help=f"worker processes of the local Dask cluster that runs the "
+                              f"{what} (default: the machine's cores)")
+    cluster.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                         help="submit to an existing Dask cluster, e.g. tcp://10.0.0.5:8786 "
+                              "(its workers need this project installed)")
+
+
+def check_writable(path: str | Path, option: str = "--out", kind: str = "folder") -> Path:
+    """``path`` as a place to write a ``kind`` ("folder" or "file") into, checked before any
+    work: the nearest existing folder on the way must be a folder in which a file can be
+    made (tried, so that a read-only file system, ``/proc`` and permissions count for
+    root too); the path itself, if it exists, must be of its kind. Raises
+    ConfigurationError naming the option and the reason; leaves nothing behind."""
+    path = Path(path)
+    if path.exists():
+        if kind == "folder" and not path.is_dir():
+            raise ConfigurationError(f"{option} {path} is a file; give a folder (it is "
+                                     f"created if missing).")
+        if kind == "file" and path.is_dir():
+            raise ConfigurationError(f"{option} {path} is a folder; give a file name.")
+        if kind == "file" and not os.access(path, os.W_OK):
+            raise ConfigurationError(f"{option} {path}: the file cannot be overwritten "
+                                     f"(permission denied).")
+    folder = path if kind == "folder" else path.parent
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigurationError(f"{option} {path}: {existing} is a file, so no folder can "
+                                 f"be made under it.")
+    try:
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as exc:
+        raise ConfigurationError(f"{option} {path}: cannot write into {existing} "
+                                 f"({exc.strerror or exc}).") from None
+    return path
 
 
 def add_output_options(p: argparse.ArgumentParser, default_out: str) -> None:
@@ -105,8 +180,7 @@ def add_output_options(p: argparse.ArgumentParser, default_out: str) -> None:
                         "npz (result.npz) (default: csv)")
     p.add_argument("--no-plot", dest="plot", action="store_false", default=None,
                    help="do not draw OUT/run.png")
-    p.add_argument("-q", "--quiet", action="store_true",
-                   help="no progress bar and no summary (errors are still printed)")
+    add_quiet_option(p)
 
 
 def subcommand_parser(subparsers, name: str, help: str, description: str,
@@ -122,13 +196,8 @@ def subcommand_parser(subparsers, name: str, help: str, description: str,
     return p
 
 
-#: The help of --fmu-dir: studies that build their FMUs, and those that take prebuilt ones.
-BUILD_INTO = "where to build the FMUs (default: OUT/fmus)"
-PREBUILT_IN = "folder with prebuilt FMUs (default: build them into OUT/fmus)"
-
-
 def add_study_options(p: argparse.ArgumentParser, default_out: str,
-                      fmu_help: str = BUILD_INTO) -> None:
+                      fmu_help: str = PREBUILT_IN) -> None:
     """What every study shares: its output folder, its parallel processes, its FMUs."""
     p.add_argument("--out", default=default_out, metavar="DIR",
                    help=f"output folder (default: {default_out})")

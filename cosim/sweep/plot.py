@@ -66,12 +66,6 @@ def is_quantity(key: str, values) -> bool:
     return key not in CATEGORICAL_KEYS and all(is_number(v) for v in values)
 
 
-def axis_label(metric: str) -> str:
-    """The metric with its unit, ``"vdv [m/s^1.75]"`` (the unit table writes the VDV's
-    exponent as ``m/s1.75``, which reads as a number)."""
-    return metric_label(metric).replace("m/s1.75", "m/s^1.75")
-
-
 def _tick(value) -> str:
     return f"{value:g}" if is_number(value) else str(value)
 
@@ -94,7 +88,8 @@ def what_ran(result: SweepResult) -> str:
     """A title made from the runs themselves: the metric, how many runs, each swept key with
     the values that ran, and the road and controller when they were the same for every run
     (``"body_acceleration_wk_rms [m/s2], 80 runs: delay 8 values 0 ... 0.07; speed 5, 10,
-    15, 20, 25; controller ft, nocomp; road iso8608-C"``)."""
+    15, 20, 25; controller ft, nocomp; road iso8608-C"``); an interrupted sweep says how
+    many ran (``"3 of 8 runs (interrupted)"``)."""
     spec = result.spec
     parts = [f"{k} {_values_text(_unique(_column(result, k)))}" for k in spec.swept]
     for key in ("controller", "road"):
@@ -103,8 +98,11 @@ def what_ran(result: SweepResult) -> str:
             if len(values) == 1:
                 parts.append(f"{key} {values[0]}")
     n = len(result.runs)
-    return (f"{axis_label(spec.plot.metric)}, {n} run{'s' if n != 1 else ''}"
-            + (": " + "; ".join(parts) if parts else ""))
+    count = f"{n} run{'s' if n != 1 else ''}"
+    if result.n_not_run:  # an interrupted sweep: say how many ran
+        count = f"{n - result.n_not_run} of {count} (interrupted)"
+    return f"{metric_label(spec.plot.metric)}, {count}" + (": " + "; ".join(parts)
+                                                             if parts else "")
 
 
 def choose_axes(result: SweepResult) -> tuple[str | None, str | None, list[str]]:
@@ -167,7 +165,7 @@ def plot_sweep(result: SweepResult, path: str | Path) -> Path:
                     controllers=x == "controller")
             ax.set_xlabel(_label(x))
         if x is not None:
-            ax.set_ylabel(axis_label(metric))
+            ax.set_ylabel(metric_label(metric))
         if spec.plot.log:
             ax.set_yscale("log")
         ax.grid(True, alpha=0.3)
@@ -234,7 +232,7 @@ def _heat_maps(plt, result, values, diverged, failed, x, y, combos, members, com
                             color="white", fontsize=7)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
-    fig.colorbar(image, ax=axes.ravel().tolist(), label=axis_label(result.spec.plot.metric))
+    fig.colorbar(image, ax=axes.ravel().tolist(), label=metric_label(result.spec.plot.metric))
     return fig
 
 
@@ -334,5 +332,5 @@ def _histogram(ax, values, metric):
         ax.axvline(mean, color="k", label=f"mean {mean:.4g}")
         ax.axvspan(mean - std, mean + std, color="k", alpha=0.1, label=f"±1 std {std:.3g}")
         ax.legend()
-    ax.set_xlabel(axis_label(metric))
+    ax.set_xlabel(metric_label(metric))
     ax.set_ylabel("runs")

@@ -14,9 +14,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from cosim.metrics import metric_label
 from cosim.study.figures import plain_ticks
 from cosim.study.palette import look
-from cosim.sweep.plot import axis_label
 from cosim.tuning.search import TuningResult
 
 __all__ = ["plot_pareto"]
@@ -90,8 +90,8 @@ def plot_pareto(result: TuningResult, path: str | Path) -> Path:
         ax.set_xlim(*box[0])
         if box[1]:
             ax.set_ylim(*box[1])
-    ax.set_xlabel(axis_label(x_name))
-    ax.set_ylabel(axis_label(y_name) if y_name else "trial")
+    ax.set_xlabel(metric_label(x_name))
+    ax.set_ylabel(metric_label(y_name) if y_name else "trial")
     scenario = result.setup.scenario
     ax.set_title(f"cosim tune {result.setup.controller}: {len(result.trials)} trials, "
                  f"{len(result.feasible)} feasible\n{scenario.road} at {scenario.speed:g} m/s, "

@@ -64,7 +64,7 @@ def test_verdicts_count_the_conditions_and_the_violations_of_pr2_and_pr3():
 def test_a_short_study_through_the_fmus(tmp_path, fmus, capsys):
     out = tmp_path / "comfort"
     code = main(["comfort", "--classes", "C", "--speeds", "20", "--seeds", "0,1",
-                 "--stop-time", "5", "--quiet", "--out", str(out),
+                 "--stop-time", "5", "--out", str(out),
                  "--tuned", str(REPO / "examples" / "ft_tuned.ssv"),
                  "--fmu-dir", str(fmus["QuarterCarPlant"].parent)])
     assert code == 0

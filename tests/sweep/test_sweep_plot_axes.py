@@ -7,6 +7,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from cosim.metrics import metric_label
 from cosim.study.palette import LOOKS
 from cosim.sweep import plot as sweep_plot
 from cosim.sweep.execute import SweepResult
@@ -66,5 +67,5 @@ def test_controllers_as_categories_take_the_palettes_colours(tmp_path, drawn):
 
 
 def test_the_vdv_axis_reads_as_a_power():
-    assert sweep_plot.axis_label("vdv") == "vdv [m/s^1.75]"
-    assert sweep_plot.axis_label("body_acceleration_wk_rms") == "body_acceleration_wk_rms [m/s2]"
+    assert metric_label("vdv") == "vdv [m/s^1.75]"
+    assert metric_label("body_acceleration_wk_rms") == "body_acceleration_wk_rms [m/s2]"
