@@ -24,6 +24,7 @@ import numpy as np
 
 from cosim.engine.experiment import Experiment
 from cosim.engine.fmu_instance import RealPort
+from cosim.engine.native_loop import NativeRows, kernel
 from cosim.engine.recorder import Recorder
 from cosim.errors import ConfigurationError, FMUStepError
 
@@ -132,6 +133,9 @@ class Loop:
         # Row `rows` of the block receives the next block's first plant outputs.
         self.block = np.full((block_rows + 1, layout.width), math.nan)
         self.cell = (ctypes.c_double * self.block.size).from_buffer(self.block)
+        self.native: NativeRows | bool | None = None
+        """The C loop (:mod:`cosim.engine.native_loop`) once the FMUs are known, False
+        when the Python loop runs (a pythonfmu FMU, an open loop, no compiler)."""
 
     def block_values(self, function, k0: int, k1: int, what: str) -> np.ndarray:
         """``function`` at the communication points ``k0 .. k1 - 1`` (one block)."""
@@ -173,7 +177,14 @@ class Loop:
         """Step through the ``m`` points of a block from point ``k0``; True when the run is
         complete. Per point: record the command, check divergence, push the command into
         the delay buffer, set the plant's and the controller's inputs, step both, read the
-        next command and the next plant outputs."""
+        next command and the next plant outputs. With two FMUs that are not pythonfmu FMUs
+        the C loop of :mod:`cosim.engine.native_loop` does the same."""
+        if self.native is None:
+            function = None if not self.closed or any(
+                port._instance.is_python_fmu for port in (state.plant, state.ctrl)) else kernel()
+            self.native = NativeRows(function, self, state) if function else False
+        if self.native:
+            return self.native.step_block(k0, m, state, interrupt, Stop)
         exp, lay, cell = self.experiment, self.layout, self.cell
         h, t0, n_steps, limit = exp.step, exp.start_time, self.n_steps, exp.divergence_limit
         buffer = self.buffer

@@ -1,0 +1,110 @@
+"""The master's loop in C (cosim.engine.native_loop) gives the rows of the Python loop, bit
+for bit, with the native FMUs: over several blocks, at every kind of delay and force
+interpolation, and where a run stops early (divergence, the end of a finite road)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.engine import loop as loop_module
+from cosim.engine import native_loop
+from cosim.engine.controllers import make_controller
+from cosim.engine.experiment import Experiment
+from cosim.engine.master import run
+from cosim.engine.point import RunPoint, run_point
+from cosim.roads import BumpRoad
+
+pytestmark = pytest.mark.integration
+
+
+@pytest.fixture(scope="module")
+def both(fmus, native_fmus):
+    if native_loop.kernel() is None:
+        pytest.skip("the C loop could not be built here")
+    return {**fmus, **native_fmus}
+
+
+def _both_loops(monkeypatch, runner):
+    """``runner()`` with the C loop, then with the Python loop."""
+    engaged = []
+    original = native_loop.NativeRows.step_block
+
+    def spy(self, *args):
+        engaged.append(True)
+        return original(self, *args)
+
+    with monkeypatch.context() as m:
+        m.setattr(native_loop.NativeRows, "step_block", spy)
+        in_c = runner()
+    assert engaged, "the C loop did not run"
+    with monkeypatch.context() as m:
+        m.setattr(loop_module, "kernel", lambda: None)
+        in_python = runner()
+    return in_c, in_python
+
+
+def _identical(a, b):
+    assert (a.success, a.message, a.diverged, a.diverged_time) == \
+           (b.success, b.message, b.diverged, b.diverged_time)
+    np.testing.assert_array_equal(a.time, b.time)
+    assert list(a.signals) == list(b.signals)
+    for name in a.signals:
+        np.testing.assert_array_equal(a.signals[name], b.signals[name], err_msg=name)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.0004, 0.01, 0.0405])
+@pytest.mark.parametrize("interpolation", ["linear", "hold"])
+def test_the_c_loop_gives_the_python_loops_rows(both, monkeypatch, delay, interpolation):
+    point = RunPoint(road="rough-lane", delay=delay, stop_time=0.8)
+    a, b = _both_loops(monkeypatch, lambda: run_point(
+        point, both, force_interpolation=interpolation, block_rows=300))
+    assert a.success and len(a.time) == 801
+    _identical(a, b)
+
+
+def test_a_divergence_in_a_later_block_stops_both_loops_at_the_same_row(both, monkeypatch):
+    experiment = Experiment(road=BumpRoad(), stop_time=2.0, delay=0.04, divergence_limit=0.07)
+    controller = make_controller("ft", both, 0.04, {})
+    a, b = _both_loops(monkeypatch, lambda: run(both["QuarterCarPlant"], experiment,
+                                                 controller=controller, block_rows=64))
+    assert a.diverged and 64 < len(a.time) < 2001  # in the third block
+    _identical(a, b)
+
+
+class _RoadEndingAt(BumpRoad):
+    """The bump, with no height after ``end`` seconds."""
+
+    def __init__(self, end: float):
+        super().__init__()
+        self.end = end
+
+    def height(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.where(t <= self.end + 1e-9, super().height(t), np.nan)
+
+
+def test_a_road_that_ends_stops_both_loops_at_the_same_row(both, monkeypatch):
+    experiment = Experiment(road=_RoadEndingAt(0.7), stop_time=1.0, delay=0.01)
+    controller = make_controller("ft", both, 0.01, {})
+    a, b = _both_loops(monkeypatch, lambda: run(both["QuarterCarPlant"], experiment,
+                                                 controller=controller, block_rows=256))
+    assert not a.success and "non-finite height" in a.message
+    assert a.time[-1] == pytest.approx(0.7)
+    _identical(a, b)
+
+
+def test_the_switch_turns_the_c_loop_off(monkeypatch):
+    native_loop.kernel.cache_clear()
+    monkeypatch.setenv(native_loop.SWITCH, "0")
+    try:
+        assert native_loop.kernel() is None
+    finally:
+        native_loop.kernel.cache_clear()
+
+
+def test_a_long_run_over_several_blocks_is_the_same_in_c(both, monkeypatch):
+    point = RunPoint(road="iso8608-C", delay=0.04, stop_time=10.0)
+    a, b = _both_loops(monkeypatch, lambda: run_point(point, both))
+    assert len(a.time) == 10001 > loop_module.BLOCK_ROWS
+    _identical(a, b)
