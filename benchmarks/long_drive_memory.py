@@ -14,9 +14,14 @@ the benchmark prints the ratio of each pair and their median. A speed-up is judg
 ratios: this machine's speed drifts by a factor of two within minutes, so wall times of
 different days, or even of different quarters of an hour, do not compare.
 
+With ``--flavours python,native`` the current code drives once with the Python FMUs and
+once with the native plant and controller (``cosim build --fmus native``'s, put in a folder
+of their own beside the other Python FMUs, so ``cosim run --fmu-dir`` loads them), alternating
+in the same way, and the benchmark prints the ratio python / native of each round.
+
 Run: ``python benchmarks/long_drive_memory.py [--controller ft] [--road iso8608-C]
-[--durations 60,3600] [--reference cb9ea14 --rounds 2]`` (the hour takes several minutes a
-drive).
+[--durations 60,3600] [--reference cb9ea14 --rounds 2] [--flavours python,native]`` (the
+hour takes several minutes a drive).
 """
 
 from __future__ import annotations
@@ -78,14 +83,39 @@ def checkout(revision: str, work: Path) -> tuple[Path, Path]:
     return code, fmus
 
 
+#: The flavours --flavours accepts.
+FLAVOURS = ("python", "native")
+
+
+def flavour_dirs(flavours: list[str], work: Path) -> dict[str, Path]:
+    """``{flavour: FMU folder}``: the Python FMUs in ``work/fmus``; for ``native`` a folder
+    of the same FMUs with the native plant and controller in place of theirs."""
+    from cosim.build.fmus import build_all
+    from cosim.build.native import build_native_all
+
+    python = build_all(work / "fmus")
+    dirs = {"python": next(iter(python.values())).parent}
+    if "native" in flavours:
+        mixed = work / "native_fmus"
+        mixed.mkdir()
+        for path in python.values():
+            shutil.copy2(path, mixed / path.name)
+        for path in build_native_all(work / "native_build").values():
+            shutil.copy2(path, mixed / path.name)  # the same file names: they replace
+        dirs["native"] = mixed
+    return {f: dirs[f] for f in flavours}
+
+
 def drives(args, durations: list[float], work: Path) -> None:
     """Build, check out, drive and print (see the module docstring)."""
     import cosim
-    from cosim.build.fmus import build_all
 
     # The drives import the project from where this process did (the checkout or the install).
     current = Path(cosim.__file__).resolve().parents[1]
-    codes = {"current": (current, next(iter(build_all(work / "fmus").values())).parent)}
+    flavours = args.flavours or ["python"]
+    dirs = flavour_dirs(flavours, work)
+    codes = ({f: (current, d) for f, d in dirs.items()} if args.flavours
+             else {"current": (current, dirs["python"])})
     if args.reference:
         codes["reference"] = checkout(args.reference, work)
     print(f"controller {args.controller}, road {args.road}, h = 1 ms"
@@ -107,6 +137,11 @@ def drives(args, durations: list[float], work: Path) -> None:
             listed = ", ".join(f"{r:.3f}" for r in ratios)
             print(f"  {seconds:g} s: reference / current wall per round {listed}; median "
                   f"{statistics.median(ratios):.3f}", flush=True)
+        if args.flavours and len(flavours) == 2:
+            ratios = [p / n for p, n in zip(walls["python"], walls["native"])]
+            listed = ", ".join(f"{r:.3f}" for r in ratios)
+            print(f"  {seconds:g} s: python / native wall per round {listed}; median "
+                  f"{statistics.median(ratios):.3f}", flush=True)
 
 
 def main(argv=None):
@@ -118,9 +153,17 @@ def main(argv=None):
                         help="also drive the code of this git revision, alternating")
     parser.add_argument("--rounds", type=int, default=1,
                         help="drives of each duration per code (default 1)")
+    parser.add_argument("--flavours", type=lambda text: text.split(","), default=None,
+                        help="drive the current code with these FMU flavours, alternating "
+                             "(python, native or python,native)")
     args = parser.parse_args(argv)
     if args.rounds < 1:
         parser.error(f"--rounds must be >= 1, got {args.rounds}")
+    if args.flavours is not None:
+        unknown = [f for f in args.flavours if f not in FLAVOURS]
+        if unknown or not args.flavours or len(set(args.flavours)) != len(args.flavours):
+            parser.error(f"--flavours takes python, native or both, comma separated, each "
+                         f"once; got {','.join(args.flavours)!r}")
     durations = [float(s) for s in args.durations.split(",")]
     work = Path(tempfile.mkdtemp(prefix="long_drive_"))
     try:
