@@ -108,3 +108,26 @@ def test_a_long_run_over_several_blocks_is_the_same_in_c(both, monkeypatch):
     a, b = _both_loops(monkeypatch, lambda: run_point(point, both))
     assert len(a.time) == 10001 > loop_module.BLOCK_ROWS
     _identical(a, b)
+
+
+class _RoadJumpingAt(BumpRoad):
+    """The bump, then 1e300 m from ``at`` seconds: the plant's state overflows in a step."""
+
+    def __init__(self, at: float):
+        super().__init__()
+        self.at = at
+
+    def height(self, t):
+        t = np.asarray(t, dtype=float)
+        return np.where(t < self.at - 1e-9, super().height(t), 1e300)
+
+
+def test_a_failed_fmu_call_ends_both_loops_with_the_same_error(both, monkeypatch):
+    experiment = Experiment(road=_RoadJumpingAt(0.3), stop_time=1.0, delay=0.01,
+                            divergence_limit=float("inf"))
+    controller = make_controller("ft", both, 0.01, {})
+    a, b = _both_loops(monkeypatch, lambda: run(both["QuarterCarPlant"], experiment,
+                                                 controller=controller, block_rows=128))
+    assert a.message.startswith("FMU 'plant' failed at t = 0.299 s: doStep returned Discard")
+    assert not a.success and len(a.time) == 300  # in the third block
+    _identical(a, b)
