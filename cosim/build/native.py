@@ -32,7 +32,6 @@ import math
 import os
 import platform
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -44,6 +43,7 @@ from xml.etree import ElementTree as ET
 from cosim.build.archive import write_archive
 from cosim.build.fmus import FMU_SOURCES, package_dir
 from cosim.build.model_description import complete_model_description
+from cosim.compiler import find_compiler
 from cosim.errors import ConfigurationError, CosimError
 
 logger = logging.getLogger(__name__)
@@ -81,17 +81,6 @@ NATIVE_MODELS: dict[str, NativeModel] = {
 }
 
 LAYER_FOLDER = "fmu_common/native"
-
-
-def find_compiler() -> list[str] | None:
-    """The C compiler command: the system ``cc``, else ``python -m ziglang cc`` when the
-    PyPI package ``ziglang`` is installed, else None."""
-    cc = shutil.which("cc")
-    if cc is not None:
-        return [cc]
-    if importlib.util.find_spec("ziglang") is not None:
-        return [sys.executable, "-m", "ziglang", "cc"]
-    return None
 
 
 def native_supported() -> str | None:

@@ -8,9 +8,10 @@ delay line's sums and products in C99 without contraction), so the rows are the 
 loop's bit for bit; ``tests/engine/test_native_loop.py`` compares the two.
 
 The C is compiled once per version of its source, with the compiler of the native FMUs
-(:func:`cosim.build.native.find_compiler`), into a folder of the temporary directory, and
-loaded with ctypes. Where there is no compiler, the build fails, or ``COSIM_NATIVE_LOOP=0``
-is set, :func:`kernel` returns None and the Python loop runs, as for pythonfmu FMUs.
+(:func:`cosim.compiler.find_compiler`), into a folder of the temporary directory that only
+this user may write, and loaded with ctypes. Where there is no compiler, the build fails,
+or ``COSIM_NATIVE_LOOP=0`` is set, :func:`kernel` returns None and the Python loop runs, as
+for pythonfmu FMUs.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-from cosim.build.native import find_compiler
+from cosim.compiler import find_compiler
 
 logger = logging.getLogger(__name__)
 
@@ -74,12 +75,16 @@ def kernel():
     digest = hashlib.sha256(source + " ".join(CFLAGS).encode()).hexdigest()[:16]
     folder = Path(tempfile.gettempdir()) / f"cosim-native-loop-{os.getuid()}"
     library = folder / f"block_loop-{digest}.so"
+    folder.mkdir(mode=0o700, exist_ok=True)
+    info = folder.stat()
+    if info.st_uid != os.getuid() or info.st_mode & 0o022:  # a library others could replace
+        logger.warning("%s is not this user's own folder: the loop runs in Python", folder)
+        return None
     if not library.is_file():
         compiler = find_compiler()
         if compiler is None:
             logger.info("no C compiler: the loop runs in Python")
             return None
-        folder.mkdir(mode=0o700, exist_ok=True)
         partial = folder / f".{library.name}.{os.getpid()}"
         built = subprocess.run([*compiler, *CFLAGS, str(SOURCE), "-lm", "-o", str(partial)],
                                capture_output=True, text=True, check=False)
