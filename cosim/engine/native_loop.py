@@ -119,7 +119,7 @@ class NativeRows:
     def __init__(self, function, loop, state):
         lay, exp, buffer = loop.layout, loop.experiment, loop.buffer
         self.function, self.loop, self.buffer = function, loop, buffer
-        self.samples = (ctypes.c_double * buffer.size)(*buffer._values)
+        self.samples = (ctypes.c_double * buffer.size)(*buffer.snapshot()["samples"])
         self.s = _Loop(plant=_port(state.plant), ctrl=_port(state.ctrl), t0=exp.start_time,
                        h=exp.step, limit=exp.divergence_limit, n_steps=loop.n_steps,
                        road_stop=-1, width=lay.width, x1=lay.plant + lay.i_x1,
@@ -172,6 +172,5 @@ class NativeRows:
 
     def _give_back(self) -> None:
         """The delay line's samples, oldest first, back into :attr:`buffer`."""
-        head, size, values = self.s.head, self.buffer.size, self.buffer._values
-        values.clear()
-        values.extend(self.samples[(head + j) % size] for j in range(size))
+        head, size = self.s.head, self.buffer.size
+        self.buffer.restore({"samples": [self.samples[(head + j) % size] for j in range(size)]})
