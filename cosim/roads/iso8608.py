@@ -224,8 +224,7 @@ def _check_synthesis_arguments(
     problems = []
 
     def positive(name: str, value) -> bool:
-        ok = (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value)
-              and value > 0)
+        ok = isinstance(value, (int, float, np.number)) and math.isfinite(value) and value > 0
         if not ok:
             problems.append(f"{name} must be a positive finite number, but it is {value!r}.")
         return ok

@@ -54,9 +54,9 @@ def test_run_and_plot_titles_name_the_speed_controller_road_and_delay(fmus, tmp_
     titles = []
 
     def recording(real):
-        def plot_runs(views, path, title=""):
+        def plot_runs(views, path, title="", **options):
             titles.append(title)
-            return real(views, path, title=title)
+            return real(views, path, title=title, **options)
         return plot_runs
 
     monkeypatch.setattr(run_command, "plot_runs", recording(run_command.plot_runs))
