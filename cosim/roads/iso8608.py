@@ -221,10 +221,11 @@ def _check_synthesis_arguments(
     length, spacing, n_min, n_max, n_components, fade_in_length
 ) -> list[str]:
     """Collect every problem with the synthesis arguments."""
+    _REAL = (int, float, np.integer, np.floating)
     problems = []
 
     def positive(name: str, value) -> bool:
-        ok = isinstance(value, (int, float, np.number)) and math.isfinite(value) and value > 0
+        ok = isinstance(value, _REAL) and math.isfinite(value) and value > 0
         if not ok:
             problems.append(f"{name} must be a positive finite number, but it is {value!r}.")
         return ok
@@ -247,11 +248,8 @@ def _check_synthesis_arguments(
     if not (isinstance(n_components, (int, np.integer)) and not isinstance(n_components, bool)
             and n_components >= 1):
         problems.append(f"n_components must be a positive integer, but it is {n_components!r}.")
-    if not (
-        isinstance(fade_in_length, (int, float, np.integer, np.floating))
-        and math.isfinite(fade_in_length)
-        and fade_in_length >= 0
-    ):
+    if not (isinstance(fade_in_length, _REAL) and math.isfinite(fade_in_length)
+            and fade_in_length >= 0):
         problems.append("fade_in_length must be a non-negative finite number (m), but it is "
                         f"{fade_in_length!r}.")
     elif length_ok and fade_in_length > length:
