@@ -6,9 +6,18 @@ from __future__ import annotations
 import dataclasses
 import sys
 
-from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, add_quiet_option, add_study_options,
-                              check_writable, fmu_paths, non_negative_float, positive_float,
-                              show_progress, subcommand_parser)
+from cosim.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    add_quiet_option,
+    add_study_options,
+    check_writable,
+    fmu_paths,
+    non_negative_float,
+    positive_float,
+    show_progress,
+    subcommand_parser,
+)
 from cosim.engine.point import POINT_FMUS
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.interop.ssp import read_ssv
@@ -78,7 +87,7 @@ def settings_from(args) -> ComfortSettings:
 def cmd_comfort(args) -> int:
     settings = settings_from(args)
     out = check_writable(args.out)
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS, args.fmus)
     try:
         summary = run_comfort(out, settings, progress=show_progress(args), fmus=fmus)
     except Interrupted as exc:

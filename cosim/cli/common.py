@@ -12,6 +12,7 @@ from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES, build_fmu
+from cosim.build.native import NATIVE_MODELS, build_native_fmu, native_supported
 from cosim.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE  # noqa: F401
 from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.outputs import FILE_NAMES
@@ -19,7 +20,8 @@ from cosim.errors import ConfigurationError
 from cosim.interrupts import start_thread
 from cosim.roads import make_road
 
-
+#: The flavours of the plant and controller FMUs (``--fmus``).
+FLAVOURS = ("python", "native")
 #: The help of --fmu-dir, the same in every command that runs FMUs.
 PREBUILT_IN = "folder with prebuilt FMUs (default: build them from source into OUT/fmus)"
 
@@ -93,7 +95,7 @@ def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=default
     p.add_argument("--road-past-end", choices=PAST_END_CHOICES, default=default("error"),
                    help="a sampled road shorter than the run: error, or hold its last height "
                         "(default: error)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help or PREBUILT_IN)
+    add_fmu_options(p, fmu_help or PREBUILT_IN)
 
 
 def add_quiet_option(p: argparse.ArgumentParser) -> None:
@@ -203,7 +205,7 @@ def add_study_options(p: argparse.ArgumentParser, default_out: str,
                    help=f"output folder (default: {default_out})")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="parallel processes (default: the machine's cores)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help)
+    add_fmu_options(p, fmu_help)
 
 
 def experiment_from(args) -> Experiment:
@@ -216,13 +218,44 @@ def experiment_from(args) -> Experiment:
     return experiment
 
 
-def fmu_paths(fmu_dir: str | Path | None, out: Path, names=tuple(FMU_SOURCES)) -> dict[str, Path]:
-    """The FMUs ``names``: prebuilt in ``fmu_dir``, or built from source into ``OUT/fmus``."""
+def add_fmu_options(p: argparse.ArgumentParser, fmu_help: str = PREBUILT_IN) -> None:
+    """``--fmu-dir`` and ``--fmus``, the same in every command that runs FMUs."""
+    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help)
+    p.add_argument("--fmus", choices=FLAVOURS, default=None,
+                   help="the flavour of the plant and controller FMUs: native (C, built for "
+                        "this machine) or python (pythonfmu); default: native where it is "
+                        "built (in DIR/native with --fmu-dir, else where a C compiler is "
+                        "found), python otherwise. The road, delay and baseline FMUs are "
+                        "Python FMUs")
+
+
+def fmu_paths(fmu_dir: str | Path | None, out: Path, names=tuple(FMU_SOURCES),
+              flavour: str | None = None) -> dict[str, Path]:
+    """The FMUs ``names``: prebuilt in ``fmu_dir`` (the native flavour in ``fmu_dir/native``),
+    or built from source into ``OUT/fmus`` (``OUT/fmus/native``). ``flavour`` ("python",
+    "native", or None: native where it is built, see :func:`add_fmu_options`) chooses the
+    plant's and controller's; every other FMU is a Python FMU."""
+    natives = [n for n in names if n in NATIVE_MODELS] if flavour != "python" else []
+    if flavour == "native" and not natives:
+        raise ConfigurationError(f"--fmus native: none of {', '.join(names)} has a native "
+                                 f"flavour (only {', '.join(NATIVE_MODELS)}).")
+    paths: dict[str, Path] = {}
     if fmu_dir is None:
-        return {name: build_fmu(name, out / "fmus") for name in names}
-    paths = {name: Path(fmu_dir) / f"{name}.fmu" for name in names}
+        why = native_supported() if natives else None
+        if why and flavour == "native":
+            raise ConfigurationError(f"--fmus native: {why}")
+        if why:
+            natives = []
+        paths = {n: build_native_fmu(n, out / "fmus" / "native") for n in natives}
+        paths.update({n: build_fmu(n, out / "fmus") for n in names if n not in paths})
+        return {n: paths[n] for n in names}
+    found = {n: Path(fmu_dir) / "native" / f"{n}.fmu" for n in natives}
+    if flavour != "native":  # the default: native where it was built
+        found = {n: p for n, p in found.items() if p.is_file()}
+    paths = {n: found.get(n, Path(fmu_dir) / f"{n}.fmu") for n in names}
     missing = [str(p) for p in paths.values() if not p.is_file()]
     if missing:
+        build = " --fmus both" if flavour == "native" else ""
         raise ConfigurationError(f"Prebuilt FMU(s) not found: {', '.join(missing)}; run "
-                                 f"'cosim build --out {fmu_dir}' first.")
+                                 f"'cosim build{build} --out {fmu_dir}' first.")
     return paths

@@ -5,7 +5,6 @@ from __future__ import annotations
 from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 from cosim.interop.crosscheck import write_crosscheck
 
-
 HELP = "write FMI cross-check artefacts (_in.csv, _ref.csv, _ref.opt)"
 DESCRIPTION = """\
 Write the FMI cross-check artefacts of every FMU.

@@ -2,19 +2,29 @@
 
 from __future__ import annotations
 
+import tempfile
 from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES
-from cosim.cli.common import (EXIT_OK, add_experiment_options, check_writable, experiment_from,
-                              subcommand_parser)
+from cosim.cli.common import (
+    EXIT_OK,
+    add_experiment_options,
+    check_writable,
+    experiment_from,
+    fmu_paths,
+    subcommand_parser,
+)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS, controller_parameters, fmu_of
 from cosim.engine.point import PLANT_PREFIX, RunPoint
+from cosim.errors import ConfigurationError
 from cosim.interop.ssp import PARAMETER_SET, components, export_ssp, loop_spec, read_ssv
 
 #: Controllers an SSP can hold: those of a controller FMU (not passive).
 SSP_CONTROLLERS = tuple(name for name, preset in CONTROLLER_PRESETS.items() if preset)
+#: The FMUs with a native flavour.
+PLANT, CONTROLLER = "QuarterCarPlant", "SuspensionController"
 
 HELP = "write the closed loop (road, controller, delay, plant) as an SSP"
 DESCRIPTION = """\
@@ -53,6 +63,32 @@ def add_parser(subparsers):
     return cmd_export_ssp
 
 
+def ssp_fmus(fmu_dir: str | None, flavour: str | None, tmp: Path) -> dict[str, Path]:
+    """The FMUs to pack: those of ``fmu_dir`` (the native plant and controller from
+    ``fmu_dir/native`` where the flavour asks for them), or, without it, the native plant and
+    controller built into ``tmp`` where the flavour asks for them; the SSP export builds the
+    rest from source."""
+    natives = (PLANT, CONTROLLER)
+    if fmu_dir is None:
+        return {} if flavour == "python" else _native_or_none(tmp, flavour, natives)
+    fmus = {n: Path(fmu_dir) / f"{n}.fmu" for n in FMU_SOURCES
+            if (Path(fmu_dir) / f"{n}.fmu").is_file()}
+    if flavour != "python":
+        fmus.update(fmu_paths(fmu_dir, tmp, natives, flavour))
+    return fmus
+
+
+def _native_or_none(tmp: Path, flavour: str | None, natives) -> dict[str, Path]:
+    """The native plant and controller built into ``tmp``, or none where no compiler is
+    found and the flavour is the default."""
+    try:
+        return fmu_paths(None, tmp, natives, "native")
+    except ConfigurationError:
+        if flavour == "native":
+            raise
+        return {}
+
+
 def cmd_export_ssp(args) -> int:
     settings = parse_settings(args.set)
     controller = {**(read_ssv(args.parameters) if args.parameters else {}),
@@ -68,11 +104,8 @@ def cmd_export_ssp(args) -> int:
     experiment = experiment_from(args)
     parameters = controller_parameters(args.controller, args.delay, controller)
     spec = loop_spec(experiment, parameters, plant, controller_model=fmu_of(args.controller))
-    fmus = None
-    if args.fmu_dir:
-        fmus = {n: Path(args.fmu_dir) / f"{n}.fmu" for n in FMU_SOURCES
-                if (Path(args.fmu_dir) / f"{n}.fmu").is_file()}
-    path = export_ssp(args.out, spec, fmus)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = export_ssp(args.out, spec, ssp_fmus(args.fmu_dir, args.fmus, Path(tmp)))
     print(f"wrote {path}: {', '.join(f'{c} ({m})' for c, m in components(spec).items())}; "
           f"{experiment.n_steps} steps of {args.step:g} s, tau = {args.delay:g} s, "
           f"parameter set {PARAMETER_SET!r}")

@@ -17,18 +17,36 @@ import math
 import numpy as np
 
 from cosim import defaults
-from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN, add_quiet_option,
-                              add_study_options, check_writable, fmu_paths, non_negative_float,
-                              positive_float, positive_int, subcommand_parser, warm_up_plotting)
+from cosim.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    PREBUILT_IN,
+    add_quiet_option,
+    add_study_options,
+    check_writable,
+    fmu_paths,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    subcommand_parser,
+    warm_up_plotting,
+)
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import CONTROLLER_PRESETS
 from cosim.engine.point import point_fmus
 from cosim.engine.results import json_ready
 from cosim.interrupts import Interrupted
 from cosim.study.bode import bode
-from cosim.study.frequency_response import (DEFAULT_AMPLITUDE, DEFAULT_POINTS, DEFAULT_RANGE,
-                                            DEFAULT_SETTLE, OUTPUTS, Setup, controller_settings,
-                                            measure_all)
+from cosim.study.frequency_response import (
+    DEFAULT_AMPLITUDE,
+    DEFAULT_POINTS,
+    DEFAULT_RANGE,
+    DEFAULT_SETTLE,
+    OUTPUTS,
+    Setup,
+    controller_settings,
+    measure_all,
+)
 
 #: A residue above this (1 %) is reported: the window is not settled, or the loop is not
 #: linear at the amplitude.
@@ -87,7 +105,7 @@ def cmd_frequency_response(args) -> int:
     out = check_writable(args.out)
     controllers = controller_settings(names, parse_settings(args.set), args.delay)
     fmus = fmu_paths(args.fmu_dir, out, tuple(dict.fromkeys(
-        m for name in names for m in point_fmus(name))))
+        m for name in names for m in point_fmus(name))), args.fmus)
     warm_up_plotting()
     interrupted = False
     try:

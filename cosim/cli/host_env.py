@@ -10,7 +10,6 @@ from cosim.cli.common import EXIT_FAILED, EXIT_OK, subcommand_parser
 from cosim.errors import ConfigurationError
 from cosim.interop.host_support import host_env
 
-
 HELP = "print what a non-Python FMI host needs to run an FMU here"
 DESCRIPTION = """\
 Print the environment a C/C++ FMI host needs to run one of our FMUs with this Python.

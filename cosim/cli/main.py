@@ -59,6 +59,8 @@ SUBCOMMANDS = {
                                  "_ref.opt)"),
     "frequency-response": ("frequency_response", "measure the transmissibility through the FMUs"),
     "tune": ("tune", "search a controller's gains for stated objectives (Optuna, on Dask)"),
+    "backtoback": ("backtoback", "compare the native FMUs with the Python reference and write "
+                                 "a report"),
 }
 
 EXAMPLES = """\

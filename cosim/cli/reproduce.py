@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 
-from cosim.cli.common import (EXIT_OK, add_quiet_option, add_study_options, check_writable,
-                              fmu_paths, show_progress, subcommand_parser)
+from cosim.cli.common import (
+    EXIT_OK,
+    add_quiet_option,
+    add_study_options,
+    check_writable,
+    fmu_paths,
+    show_progress,
+    subcommand_parser,
+)
 from cosim.study.reproduce import Settings, run_reproduction
 
 HELP = "run the paper's section IV comparison and write the figures, tables and report"
@@ -35,7 +42,7 @@ def cmd_reproduce(args) -> int:
         settings = dataclasses.replace(settings, workers=args.workers)
     out = check_writable(args.out)
     summary = run_reproduction(out, settings, progress=show_progress(args),
-                               fmus=fmu_paths(args.fmu_dir, out))
+                               fmus=fmu_paths(args.fmu_dir, out, flavour=args.fmus))
     if args.quiet:
         return EXIT_OK
     print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s")

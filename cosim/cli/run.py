@@ -207,7 +207,7 @@ def cmd_run(args) -> int:
     if problems:
         raise SettingsError(list(dict.fromkeys(problems)), "The run's settings")
     started, wall = datetime.now(UTC), time.perf_counter()
-    fmus = fmu_paths(args.fmu_dir, out, point_fmus(point.controller))
+    fmus = fmu_paths(args.fmu_dir, out, point_fmus(point.controller), args.fmus)
     experiment = point.experiment()
     record = {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
               "parameters": point.effective_parameters(setting_sources),

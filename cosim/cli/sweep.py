@@ -14,9 +14,19 @@ import json
 import logging
 from pathlib import Path
 
-from cosim.cli.common import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN,
-                              add_quiet_option, add_worker_options, check_writable, fmu_paths,
-                              show_progress, subcommand_parser, warm_up_plotting)
+from cosim.cli.common import (
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    add_fmu_options,
+    add_quiet_option,
+    add_worker_options,
+    check_writable,
+    fmu_paths,
+    show_progress,
+    subcommand_parser,
+    warm_up_plotting,
+)
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
 from cosim.engine.results import json_ready
 from cosim.sweep.checks import required_fmus, validate
@@ -24,7 +34,6 @@ from cosim.sweep.execute import run_sweep
 from cosim.sweep.plot import plot_sweep
 from cosim.sweep.spec import SweepSpec, SweepSpecError, expand, load_spec, with_overrides
 from cosim.sweep.table import summary_rows, write_runs, write_summary
-
 
 HELP = "run many co-simulations over a grid or list of settings (Dask)"
 DESCRIPTION = """\
@@ -67,7 +76,7 @@ def add_parser(subparsers):
     add_worker_options(p, "runs")
     p.add_argument("--out", default="sweep", metavar="DIR",
                    help="output folder (default: sweep)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=PREBUILT_IN)
+    add_fmu_options(p)
     add_quiet_option(p)
     p.add_argument("--dry-run", action="store_true",
                    help="check the specification and list the runs, without running them")
@@ -121,7 +130,7 @@ def cmd_sweep(args) -> int:
         for run in runs:
             print(f"  {run.index}: " + ", ".join(f"{k}={v}" for k, v in run.settings))
         return EXIT_OK
-    fmus = fmu_paths(args.fmu_dir, out, required_fmus(spec))
+    fmus = fmu_paths(args.fmu_dir, out, required_fmus(spec), args.fmus)
     verbose = getattr(args, "verbose", False)
     if not verbose:  # the scheduler's and workers' chatter; failed runs are in the table
         logging.getLogger("distributed").setLevel(logging.ERROR)

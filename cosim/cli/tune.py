@@ -18,10 +18,21 @@ from pathlib import Path
 import optuna
 
 from cosim import defaults
-from cosim.cli.common import (EXIT_INTERRUPTED, EXIT_OK, PREBUILT_IN, add_quiet_option,
-                              add_worker_options, check_writable, fmu_paths, non_negative_float,
-                              positive_float, positive_int, show_progress, subcommand_parser,
-                              warm_up_plotting)
+from cosim.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    add_fmu_options,
+    add_quiet_option,
+    add_worker_options,
+    check_writable,
+    fmu_paths,
+    non_negative_float,
+    positive_float,
+    positive_int,
+    show_progress,
+    subcommand_parser,
+    warm_up_plotting,
+)
 from cosim.cli.settings import parse_settings
 from cosim.engine.point import PLANT_PREFIX, POINT_FMUS
 from cosim.tuning.evaluate import DEFAULT_FORCE_LIMIT, Limits, Scenario
@@ -88,7 +99,7 @@ def add_parser(subparsers):
     add_worker_options(p, "trials' runs")
     p.add_argument("--out", default="tuning", metavar="DIR",
                    help="output folder (default: tuning)")
-    p.add_argument("--fmu-dir", default=None, metavar="DIR", help=PREBUILT_IN)
+    add_fmu_options(p)
     add_quiet_option(p)
     return cmd_tune
 
@@ -120,7 +131,7 @@ def cmd_tune(args) -> int:
     if not verbose:  # the scheduler's and workers' chatter, Optuna's line per trial
         logging.getLogger("distributed").setLevel(logging.ERROR)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
-    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS)
+    fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS, args.fmus)
     warm_up_plotting()
     result = tune(setup, fmus, scheduler=args.scheduler, workers=args.workers,
                   progress=show_progress(args),
