@@ -58,8 +58,16 @@ CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 #: The generated header of value references (see the module docstring).
 VARIABLES_HEADER = "fmu_variables.h"
-#: The folder of the FMI 2.0 binaries this build makes.
+#: The folder of the FMI 2.0 binary of the running platform (the system compiler's).
 PLATFORM = "linux64"
+#: Every FMI 2.0 platform folder ``--platforms all`` builds: the ``zig cc`` target and the
+#: binary's suffix. linux64 links against glibc 2.17, so it loads on any distribution since
+#: 2014.
+FMI2_PLATFORMS: dict[str, tuple[str, str]] = {
+    "linux64": ("x86_64-linux-gnu.2.17", ".so"),
+    "win64": ("x86_64-windows-gnu", ".dll"),
+    "darwin64": ("x86_64-macos", ".dylib"),
+}
 GENERATION_TOOL = "ft-suspension-cosim native build (cosim.build.native)"
 
 
@@ -92,6 +100,38 @@ def find_compiler() -> list[str] | None:
     if importlib.util.find_spec("ziglang") is not None:
         return [sys.executable, "-m", "ziglang", "cc"]
     return None
+
+
+def zig_compiler() -> list[str] | None:
+    """``python -m ziglang cc`` when the PyPI package ``ziglang`` (the extra
+    ``native-cross``) is installed, else None: the cross-compiler of ``--platforms all``."""
+    if importlib.util.find_spec("ziglang") is None:
+        return None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def select_platforms(request: str | None, table: dict[str, tuple[str, str]],
+                     host: str) -> tuple[dict[str, list[str] | None], list[str]]:
+    """The platforms a build makes and those it leaves out.
+
+    ``request`` is None (the running platform, with the system compiler), ``"all"`` or a
+    comma-separated list of ``table``'s names. Returns ``{platform: compiler or None (the
+    default one)}`` and the requested platforms left out because ``ziglang`` is missing
+    (the running platform is then built with the system compiler).
+    """
+    if request is None:
+        return {host: None}, []
+    names = list(table) if request == "all" else [n.strip() for n in request.split(",")]
+    unknown = [n for n in names if n not in table]
+    if unknown or not names:
+        raise ConfigurationError(f"--platforms {request!r}: {', '.join(unknown) or 'empty'} "
+                                 f"is not a platform; use 'all' or some of "
+                                 f"{', '.join(table)}.")
+    zig = zig_compiler()
+    if zig is None:
+        left_out = [n for n in names if n != host]
+        return ({host: None} if host in names else {}), left_out
+    return {n: [*zig, "-target", table[n][0]] for n in names}, []
 
 
 def native_supported() -> str | None:
@@ -269,12 +309,16 @@ def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
 def compile_binary(sources_dir: Path, c_names: list[str], out: Path,
                    extra_flags: tuple[str, ...] = (), compiler: list[str] | None = None) -> None:
     """Compile the C files of ``sources_dir`` into the shared library ``out`` (libc and
-    libm only)."""
+    libm only). A Windows target (``-target *-windows-*``) takes no ``-fPIC`` (a DLL is
+    relocatable anyway) and exports only what ``__declspec(dllexport)`` marks."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise CosimError("No C compiler found (cc, or the ziglang package): the native FMUs "
                          "cannot be built.")
-    cmd = [*compiler, *CFLAGS, *extra_flags, "-shared", "-I", str(sources_dir), "-o", str(out),
+    flags = CFLAGS
+    if any("windows" in part for part in compiler):
+        flags = tuple(f for f in CFLAGS if f != "-fPIC")
+    cmd = [*compiler, *flags, *extra_flags, "-shared", "-I", str(sources_dir), "-o", str(out),
            *(str(sources_dir / n) for n in c_names), "-lm"]
     proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -283,11 +327,15 @@ def compile_binary(sources_dir: Path, c_names: list[str], out: Path,
 
 def build_native_fmu(name: str, out_dir: str | Path = "build/fmus/native",
                      extra_flags: tuple[str, ...] = (),
-                     compiler: list[str] | None = None) -> Path:
+                     compiler: list[str] | None = None,
+                     platforms: dict[str, list[str] | None] | None = None) -> Path:
     """Build the native FMU ``name`` into ``out_dir/<name>.fmu`` and return its path.
 
-    ``extra_flags`` are added to the compiler's (a sanitizer build, say).
+    ``extra_flags`` are added to the compiler's (a sanitizer build, say). ``platforms``
+    maps FMI 2.0 platform folders to their compilers (:func:`select_platforms`); by default
+    only linux64 with ``compiler`` (or the system one).
     """
+    platforms = platforms or {PLATFORM: compiler}
     _model(name)
     why = native_supported() if compiler is None else None
     if why:
@@ -299,11 +347,13 @@ def build_native_fmu(name: str, out_dir: str | Path = "build/fmus/native",
     with tempfile.TemporaryDirectory(prefix="cosim_native_") as tmp:
         sources = Path(tmp) / "sources"
         c_names, guid = stage_sources(name, sources)
-        binary = Path(tmp) / f"{name}.so"
-        compile_binary(sources, c_names, binary, extra_flags, compiler)
         entries = {"modelDescription.xml": base_model_description(
             cls, name, guid, c_names, source.capabilities)}
-        entries[f"binaries/{PLATFORM}/{name}.so"] = binary.read_bytes()
+        for folder, cc in platforms.items():
+            binary = Path(tmp) / folder / f"{name}{FMI2_PLATFORMS[folder][1]}"
+            binary.parent.mkdir()
+            compile_binary(sources, c_names, binary, extra_flags, cc)
+            entries[f"binaries/{folder}/{binary.name}"] = binary.read_bytes()
         for path in sorted(sources.iterdir()):
             entries[f"sources/{path.name}"] = path.read_bytes()
         fmu = out_dir / f"{name}.fmu"

@@ -6,7 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from cosim.build import build_all
-from cosim.build.native import build_native_all, native_supported
+from cosim.build.native import (
+    FMI2_PLATFORMS,
+    PLATFORM,
+    build_native_all,
+    native_supported,
+    select_platforms,
+)
 from cosim.cli.common import EXIT_OK, subcommand_parser
 from cosim.errors import ConfigurationError
 
@@ -17,10 +23,15 @@ Build the project's FMUs from source: plant, controller, road player and input d
 Each Python FMU is made a safe guest in another tool's process (its modules under a name of
 its own, pythonfmu's exit handler patched; see docs/using-the-controller-fmu.md). The native
 FMUs (the models in C99, needing nothing but libc and libm) go into DIR/native/ under the
-same file names; they need a C compiler (cc, or the ziglang package)."""
+same file names; they need a C compiler (cc, or the ziglang package). --fmi 3 builds their
+FMI 3.0 co-simulation variants into DIR/native-fmi3/ instead. --platforms all cross-builds
+every platform's binary with `python -m ziglang cc` (the extra native-cross); without it
+the running platform's is built and the others are named as left out."""
 EXAMPLES = """\
   cosim build                  into build/fmus (and build/fmus/native where cc is found)
   cosim build --fmus native    only the native FMUs, into build/fmus/native
+  cosim build --fmus native --platforms all           linux64, win64 and darwin64 binaries
+  cosim build --fmus native --fmi 3 --platforms all   FMI 3.0, into build/fmus/native-fmi3
   cosim build --out fmus && cosim run --fmu-dir fmus"""
 
 FLAVOURS = ("python", "native", "both")
@@ -33,6 +44,13 @@ def add_parser(subparsers):
     p.add_argument("--fmus", choices=FLAVOURS, default=None,
                    help="which flavour to build (default: both where a C compiler is found, "
                         "else python)")
+    p.add_argument("--platforms", default=None, metavar="LIST",
+                   help="native binaries to build: 'all' or a comma-separated list "
+                        "(FMI 2.0: linux64,win64,darwin64; FMI 3.0: x86_64-linux,"
+                        "aarch64-linux,x86_64-windows,x86_64-darwin,aarch64-darwin); "
+                        "default: the running platform")
+    p.add_argument("--fmi", choices=("2", "3"), default="2",
+                   help="FMI version of the native FMUs (default 2; 3 writes DIR/native-fmi3)")
     return cmd_build
 
 
@@ -48,7 +66,27 @@ def cmd_build(args) -> int:
     if flavour in ("python", "both"):
         for name, path in build_all(args.out).items():
             print(f"{name}: {path}")
+    if flavour == "python" and (args.platforms is not None or args.fmi != "2"):
+        raise ConfigurationError("--platforms and --fmi concern the native FMUs; "
+                                 "--fmus python builds none.")
     if flavour in ("native", "both"):
-        for name, path in build_native_all(Path(args.out) / "native").items():
-            print(f"{name} (native): {path}")
+        _build_native(Path(args.out), args.fmi, args.platforms)
     return EXIT_OK
+
+
+def _build_native(out: Path, fmi: str, request: str | None) -> None:
+    if fmi == "3":
+        from cosim.build.native_fmi3 import FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all
+
+        table, host, build, folder = FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all, \
+            "native-fmi3"
+    else:
+        table, host, build, folder = FMI2_PLATFORMS, PLATFORM, build_native_all, "native"
+    platforms, left_out = select_platforms(request, table, host)
+    if left_out:
+        print(f"cosim build: the ziglang package (extra native-cross) is not installed: "
+              f"built {', '.join(platforms) or 'nothing'}, left out {', '.join(left_out)}.")
+    if not platforms:
+        return
+    for name, path in build(out / folder, platforms=platforms).items():
+        print(f"{name} (native, FMI {fmi}, {', '.join(platforms)}): {path}")

@@ -47,3 +47,42 @@ def test_asking_for_native_without_a_compiler_is_a_clear_error(no_compiler, tmp_
     assert main(["build", "--fmus", "native", "--out", str(tmp_path)]) == 2
     assert "--fmus native: no C compiler found" in capsys.readouterr().err
     assert no_compiler == []
+
+
+@pytest.fixture
+def no_zig(monkeypatch):
+    """No ziglang; the native build is recorded instead of run."""
+    monkeypatch.setattr(native, "zig_compiler", lambda: None)
+    calls = []
+    monkeypatch.setattr(cosim.cli.build, "build_native_all",
+                        lambda out, platforms: calls.append((out, platforms)) or {})
+    return calls
+
+
+def test_all_platforms_without_ziglang_builds_the_running_one_and_names_the_rest(
+        no_zig, tmp_path, capsys):
+    if native.native_supported():
+        pytest.skip(native.native_supported())
+    assert main(["build", "--fmus", "native", "--platforms", "all", "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        "cosim build: the ziglang package (extra native-cross) is not installed: built "
+        "linux64, left out win64, darwin64."]
+    assert no_zig == [(tmp_path / "native", {"linux64": None})]
+
+
+def test_an_unknown_platform_is_a_clear_error(tmp_path, capsys):
+    if native.native_supported():
+        pytest.skip(native.native_supported())
+    assert main(["build", "--fmus", "native", "--platforms", "linux64,win32",
+                 "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "win32 is not a platform" in err and "linux64, win64, darwin64" in err
+
+
+def test_with_ziglang_every_platform_gets_its_zig_target(monkeypatch):
+    monkeypatch.setattr(native, "zig_compiler", lambda: ["zig", "cc"])
+    chosen, left_out = native.select_platforms("all", native.FMI2_PLATFORMS, "linux64")
+    assert left_out == []
+    assert chosen == {"linux64": ["zig", "cc", "-target", "x86_64-linux-gnu.2.17"],
+                      "win64": ["zig", "cc", "-target", "x86_64-windows-gnu"],
+                      "darwin64": ["zig", "cc", "-target", "x86_64-macos"]}
