@@ -48,11 +48,12 @@ from cosim.errors import ConfigurationError, CosimError
 
 logger = logging.getLogger(__name__)
 
-#: Flags of every native build: C99 (which also keeps the compiler from contracting a*b + c
-#: into a fused multiply-add, so the arithmetic is the Python core's), every warning an
-#: error, position-independent, only the FMI functions exported.
-CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC",
-          "-fvisibility=hidden")
+#: Flags of every native build: C99, no contraction of a*b + c into a fused multiply-add
+#: (gcc's -std=c99 implies it, clang's -- zig cc's -- does not, and aarch64 has FMA in
+#: its baseline), so the arithmetic is the Python core's on every platform; every warning
+#: an error, position-independent, only the FMI functions exported.
+CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off",
+          "-fPIC", "-fvisibility=hidden")
 #: The FMI 2.0 headers a native FMU is compiled against (shipped by fmpy, copied into the
 #: FMU's ``sources/``).
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")

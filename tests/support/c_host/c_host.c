@@ -1,7 +1,7 @@
 /*
  * A minimal FMI 2.0 co-simulation host in C, with no Python in it.
  *
- * It loads an FMU's shared library with dlopen, drives one instance through the
+ * It loads an FMU's shared library with dlopen (LoadLibraryA on Windows), drives one instance through the
  * FMI 2.0 C API -- instantiate, setupExperiment, enter/exit initialisation, a
  * fixed number of doStep calls at t = t0 + k*h with inputs read from a CSV file,
  * terminate, free -- and writes the outputs after each step as CSV.
@@ -23,7 +23,23 @@
  * the outputs after initialisation (row t0) and after every step (row t_k+1).
  * Exit status: 0 on success, 1 on an FMI error (the function is named on stderr).
  */
+#ifdef _WIN32
+#include <windows.h>
+/* The few dlfcn calls on Windows (the host cross-built with zig cc, run under wine). */
+#define RTLD_NOW 0
+#define RTLD_LOCAL 0
+static void *dlopen(const char *path, int flags) {
+    (void)flags;
+    return (void *)LoadLibraryA(path);
+}
+static void *dlsym(void *lib, const char *name) {
+    return (void *)(size_t)GetProcAddress((HMODULE)lib, name);
+}
+static const char *dlerror(void) { return "LoadLibraryA/GetProcAddress failed"; }
+static int dlclose(void *lib) { return !FreeLibrary((HMODULE)lib); }
+#else
 #include <dlfcn.h>
+#endif
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
