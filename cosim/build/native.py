@@ -57,6 +57,8 @@ CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-c
 #: The FMI 2.0 headers a native FMU is compiled against (shipped by fmpy, copied into the
 #: FMU's ``sources/``).
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The FMI 3.0 headers (fmpy's too), for the FMI 3.0 variant.
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 #: The generated header of value references (see the module docstring).
 VARIABLES_HEADER = "fmu_variables.h"
 #: The folder of the FMI 2.0 binary of the running platform (the system compiler's).
@@ -152,14 +154,23 @@ def fmi2_header_dir() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def c_files(name: str) -> list[Path]:
-    """Every C file and header of the native FMU ``name`` in the installed packages."""
+#: The files of the shared layer that only the FMI 3.0 variant compiles (the FMI 3.0
+#: wrapper), and those only the FMI 2.0 one does (the FMI 2.0 model-exchange refusals).
+FMI3_ONLY = ("fmi3_cs.c", "fmi3_unoffered.c", "fmi3_instance.h")
+FMI2_ONLY = ("fmi2_me.c",)
+
+
+def c_files(name: str, fmi: int = 2) -> list[Path]:
+    """Every C file and header of the native FMU ``name`` (FMI ``fmi``, 2 or 3) in the
+    installed packages."""
     model = _model(name)
+    skip = FMI3_ONLY if fmi == 2 else FMI2_ONLY
     files = []
     for folder in (LAYER_FOLDER, *model.folders):
         package, _, sub = folder.partition("/")
         path = package_dir(package) / sub
-        files += sorted(p for p in path.iterdir() if p.suffix in (".c", ".h"))
+        files += sorted(p for p in path.iterdir()
+                        if p.suffix in (".c", ".h") and p.name not in skip)
     if len({p.name for p in files}) != len(files):
         raise ConfigurationError(f"The C files of the native {name} do not have unique names "
                                  f"(sources/ is one folder).")
@@ -289,14 +300,17 @@ def _guid(identifier: str, files: dict[str, bytes], cls) -> str:
     return str(uuid.UUID(bytes=digest.digest()[:16]))
 
 
-def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
+def stage_sources(name: str, folder: Path, fmi: int = 2,
+                  extra: dict[str, bytes] | None = None) -> tuple[list[str], str]:
     """Write every source file of the native FMU ``name`` into ``folder`` (the generated
-    header included); return the C files to compile and the GUID."""
+    header included; for ``fmi`` 3 also the FMI 3.0 headers and the ``extra`` files, which
+    cosim.build.native_fmi3 generates); return the C files to compile and the GUID."""
     cls = slave_class(name)
     source = FMU_SOURCES[name]
-    files = {p.name: p.read_bytes() for p in c_files(name)}
-    for header in FMI2_HEADERS:
+    files = {p.name: p.read_bytes() for p in c_files(name, fmi)}
+    for header in FMI2_HEADERS + (FMI3_HEADERS if fmi == 3 else ()):
         files[header] = (fmi2_header_dir() / header).read_bytes()
+    files.update(extra or {})
     guid = _guid(name, files, cls)
     variable_step = source.capabilities.get("canHandleVariableCommunicationStepSize", False)
     files[VARIABLES_HEADER] = variables_header(cls.VARIABLES, name, guid,

@@ -13,6 +13,7 @@ from cosim.build.native import (
     native_supported,
     select_platforms,
 )
+from cosim.build.native_fmi3 import FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all
 from cosim.cli.common import EXIT_OK, subcommand_parser
 from cosim.errors import ConfigurationError
 
@@ -76,8 +77,6 @@ def cmd_build(args) -> int:
 
 def _build_native(out: Path, fmi: str, request: str | None) -> None:
     if fmi == "3":
-        from cosim.build.native_fmi3 import FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all
-
         table, host, build, folder = FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all, \
             "native-fmi3"
     else:
