@@ -166,7 +166,11 @@ def model_description3(cls, identifier: str, guid: str, variables3: list[Variabl
     for vr3, v in enumerate(variables3[1:], start=1):
         var = v.var
         vr_of[var.name] = vr3
-        attrs = {"name": v.name, "valueReference": str(vr3), "description": var.description,
+        description = var.description
+        if v.dimension:
+            description = (f"Elements 1..{v.count}: {var.description} .. "
+                           f"{cls.VARIABLES[v.first + v.count - 1].description}")
+        attrs = {"name": v.name, "valueReference": str(vr3), "description": description,
                  "causality": var.causality, "variability": var.variability}
         if var.type == "Real":
             attrs.update({k: _number(x) for k, x in (("min", var.min), ("max", var.max))
