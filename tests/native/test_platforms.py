@@ -36,6 +36,7 @@ from support.binary_formats import header_functions, kind, macho_dylibs, macho_e
 from support.paths import SUPPORT
 
 from cosim.build import native
+from cosim.build.native_fmi3 import FMI3_PLATFORMS, build_native3_all
 
 pytestmark = pytest.mark.integration
 
@@ -97,10 +98,14 @@ def _run(prefix: list[str], host: Path, binary: Path, folder: Path, work: Path,
     md = read_model_description(str(folder / "modelDescription.xml"))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     ins, outs = PORTS[md.coSimulation.modelIdentifier]
+    fmi3 = md.fmiVersion == "3.0"
+    if fmi3:  # the host reads scalars; W_hat[k] is an element of the array W_hat
+        outs = tuple(o for o in outs if "[" not in o)
     _inputs(work / "inputs.csv", md.coSimulation.modelIdentifier)
     out_csv = work / "outputs.csv"
     out_csv.unlink(missing_ok=True)
-    cmd = [*prefix, str(host), path(binary), md.guid, (folder / "resources").as_uri(),
+    cmd = [*prefix, str(host), *(["--fmi3"] if fmi3 else []), path(binary), md.guid,
+           (folder / "resources").as_uri(),
            path(work / "inputs.csv"), path(out_csv), repr(H), str(N_STEPS),
            ",".join(str(vr[i]) for i in ins), ",".join(str(vr[o]) for o in outs)]
     proc = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600,
@@ -199,3 +204,73 @@ def test_aarch64_linux_under_qemu_equals_linux64(cross, linux64, tmp_path, name)
     host = _host(tmp_path / "c_host", target, "-ldl")
     out = _run([qemu, "-L", str(AARCH64_SYSROOT)], host, binary, folder, tmp_path)
     _assert_close(out, linux64[name], name, "aarch64")
+
+
+# -- FMI 3.0: the five platform tuples --------------------------------------------------
+
+FMI3_KINDS = {"x86_64-linux": ("ELF", "x86_64"), "aarch64-linux": ("ELF", "aarch64"),
+              "x86_64-windows": ("PE32+ DLL", "x86_64"),
+              "x86_64-darwin": ("Mach-O dylib", "x86_64"),
+              "aarch64-darwin": ("Mach-O dylib", "arm64")}
+#: The FMI 2.0 outputs an FMI 3.0 run is compared with (its scalars: no W_hat element).
+SCALARS = {name: [i for i, o in enumerate(outs, start=1) if "[" not in o]
+           for name, (_, outs) in PORTS.items()}
+
+
+@pytest.fixture(scope="module")
+def cross3(tmp_path_factory):
+    """``{name: unpacked FMU folder}`` of FMI 3.0 FMUs with every platform tuple's binary."""
+    zig = _zig()
+    if native.native_supported():
+        pytest.skip(native.native_supported())
+    root = tmp_path_factory.mktemp("cross3")
+    platforms = {p: [*zig, "-target", t] for p, (t, _) in FMI3_PLATFORMS.items()}
+    folders = {}
+    for name, fmu in build_native3_all(root / "fmus", platforms=platforms).items():
+        folders[name] = root / name
+        zipfile.ZipFile(fmu).extractall(folders[name])
+    return folders
+
+
+def _fmi2_scalars(linux64: dict, name: str) -> np.ndarray:
+    return linux64[name][:, [0, *SCALARS[name]]]
+
+
+def test_each_fmi3_fmu_holds_the_five_platforms_binaries(cross3):
+    for name, folder in cross3.items():
+        found = {p.parent.name: kind(p.read_bytes())
+                 for p in (folder / "binaries").glob("*/*")}
+        assert found == FMI3_KINDS, name
+
+
+def test_both_darwin_dylibs_export_every_fmi3_function(cross3):
+    functions = header_functions(native.fmi2_header_dir() / "fmi3Functions.h", "fmi3")
+    assert len(functions) > 70 and {"fmi3InstantiateCoSimulation", "fmi3DoStep",
+                                    "fmi3GetFloat64", "fmi3SerializeFMUState"} <= set(functions)
+    for name, folder in cross3.items():
+        for platform in ("x86_64-darwin", "aarch64-darwin"):
+            data = (folder / "binaries" / platform / f"{name}.dylib").read_bytes()
+            assert set(functions) <= macho_exports(data), (name, platform)
+            assert macho_dylibs(data) == ["/usr/lib/libSystem.B.dylib"]
+
+
+@pytest.mark.parametrize("name", sorted(PORTS))
+def test_fmi3_x86_64_linux_in_the_c_host_equals_fmi2(cross3, linux64, tmp_path, name):
+    cc = shutil.which("cc")
+    host = _host(tmp_path / "c_host", [cc], "-ldl")
+    folder = cross3[name]
+    out = _run([], host, folder / "binaries" / "x86_64-linux" / f"{name}.so", folder, tmp_path)
+    np.testing.assert_array_equal(out, _fmi2_scalars(linux64, name))
+
+
+@pytest.mark.parametrize("name", sorted(PORTS))
+def test_fmi3_aarch64_linux_under_qemu_equals_fmi2(cross3, linux64, tmp_path, name):
+    qemu = shutil.which("qemu-aarch64")
+    if qemu is None or not (AARCH64_SYSROOT / "lib" / "libc.so.6").exists():
+        pytest.skip("qemu-aarch64 or the aarch64 C library is not installed (Debian "
+                    "qemu-user, libc6-arm64-cross)")
+    host = _host(tmp_path / "c_host", [*_zig(), "-target", "aarch64-linux-gnu.2.17"], "-ldl")
+    folder = cross3[name]
+    out = _run([qemu, "-L", str(AARCH64_SYSROOT)], host,
+               folder / "binaries" / "aarch64-linux" / f"{name}.so", folder, tmp_path)
+    _assert_close(out, _fmi2_scalars(linux64, name), name, "FMI 3 aarch64")

@@ -1,8 +1,9 @@
 /*
- * A minimal FMI 2.0 co-simulation host in C, with no Python in it.
+ * A minimal FMI 2.0 (or, with --fmi3, FMI 3.0) co-simulation host in C, with no Python
+ * in it.
  *
- * It loads an FMU's shared library with dlopen (LoadLibraryA on Windows), drives one instance through the
- * FMI 2.0 C API -- instantiate, setupExperiment, enter/exit initialisation, a
+ * It loads an FMU's shared library with dlopen (LoadLibraryA on Windows), drives one
+ * instance through the FMI C API -- instantiate, setupExperiment, enter/exit initialisation, a
  * fixed number of doStep calls at t = t0 + k*h with inputs read from a CSV file,
  * terminate, free -- and writes the outputs after each step as CSV.
  *
@@ -10,8 +11,11 @@
  * fmi2TypesPlatform.h and fmi2FunctionTypes.h), so no header is required.
  *
  * Usage:
- *   c_host BINARY GUID RESOURCE_URI INPUT.csv OUTPUT.csv H N_STEPS
+ *   c_host [--fmi3] BINARY GUID RESOURCE_URI INPUT.csv OUTPUT.csv H N_STEPS
  *          IN_VRS OUT_VRS [VR=VALUE ...]
+ *
+ *   --fmi3           the FMI 3.0 functions (GUID is the instantiation token; the value
+ *                    references are of scalar Float64 variables);
  *
  *   IN_VRS, OUT_VRS  comma-separated value references of the Real inputs (the
  *                    columns of INPUT.csv after its time column, in order) and of
@@ -80,6 +84,18 @@ typedef fmi2Status (*fmi2GetRealTYPE)(fmi2Component, const fmi2ValueReference *,
                                       fmi2Real *);
 typedef fmi2Status (*fmi2DoStepTYPE)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
 
+/* FMI 3.0 (fmi3FunctionTypes.h): the statuses have fmi2's numbers. */
+#include <stdbool.h>
+typedef void (*fmi3LogMessageCallback)(void *, int, const char *, const char *);
+typedef void *(*fmi3InstantiateCoSimulationTYPE)(const char *, const char *, const char *, bool,
+                                                 bool, bool, bool, const fmi2ValueReference *,
+                                                 size_t, void *, fmi3LogMessageCallback, void *);
+typedef int (*fmi3EnterInitializationModeTYPE)(void *, bool, double, double, bool, double);
+typedef int (*fmi3SetFloat64TYPE)(void *, const fmi2ValueReference *, size_t, const double *,
+                                  size_t);
+typedef int (*fmi3GetFloat64TYPE)(void *, const fmi2ValueReference *, size_t, double *, size_t);
+typedef int (*fmi3DoStepTYPE)(void *, double, double, bool, bool *, bool *, bool *, double *);
+
 #define MAX_VARS 256
 #define MAX_LINE 65536
 
@@ -98,6 +114,12 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     vfprintf(stderr, message ? message : "", args);
     va_end(args);
     fputc('\n', stderr);
+}
+
+static void logger3(void *env, int status, const char *category, const char *message) {
+    (void)env;
+    fprintf(stderr, "[%s] (%s): %s\n", status_name((fmi2Status)status),
+            category ? category : "", message ? message : "");
 }
 
 static void *symbol(void *lib, const char *name) {
@@ -122,6 +144,32 @@ static size_t parse_vrs(const char *text, fmi2ValueReference *vrs) {
     return n;
 }
 
+/* The calls of the stepping loop, in FMI 2.0 or FMI 3.0. */
+static int use_fmi3;
+static fmi2SetRealTYPE set2;
+static fmi2GetRealTYPE get2;
+static fmi2DoStepTYPE step2;
+static fmi3SetFloat64TYPE set3;
+static fmi3GetFloat64TYPE get3;
+static fmi3DoStepTYPE step3;
+
+static fmi2Status set_real(fmi2Component c, const fmi2ValueReference *vr, size_t n,
+                           const fmi2Real *v) {
+    return use_fmi3 ? (fmi2Status)set3(c, vr, n, v, n) : set2(c, vr, n, v);
+}
+
+static fmi2Status get_real(fmi2Component c, const fmi2ValueReference *vr, size_t n,
+                           fmi2Real *v) {
+    return use_fmi3 ? (fmi2Status)get3(c, vr, n, v, n) : get2(c, vr, n, v);
+}
+
+static fmi2Status do_step(fmi2Component c, fmi2Real t, fmi2Real h) {
+    bool event, stop, early;
+    double last;
+    if (!use_fmi3) return step2(c, t, h, 1);
+    return (fmi2Status)step3(c, t, h, true, &event, &stop, &early, &last);
+}
+
 #define CHECK(call, what)                                                        \
     do {                                                                         \
         fmi2Status s_ = (call);                                                  \
@@ -132,6 +180,9 @@ static size_t parse_vrs(const char *text, fmi2ValueReference *vrs) {
     } while (0)
 
 int main(int argc, char **argv) {
+    use_fmi3 = argc > 1 && strcmp(argv[1], "--fmi3") == 0;
+    argc -= use_fmi3;
+    argv += use_fmi3;
     if (argc < 10) {
         fprintf(stderr, "usage: %s BINARY GUID RESOURCE_URI INPUT.csv OUTPUT.csv H N_STEPS "
                         "IN_VRS OUT_VRS [VR=VALUE ...]\n", argv[0]);
@@ -149,31 +200,53 @@ int main(int argc, char **argv) {
         fprintf(stderr, "c_host: dlopen failed: %s\n", dlerror());
         return 1;
     }
-    fmi2InstantiateTYPE instantiate = (fmi2InstantiateTYPE)symbol(lib, "fmi2Instantiate");
-    fmi2FreeInstanceTYPE free_instance = (fmi2FreeInstanceTYPE)symbol(lib, "fmi2FreeInstance");
-    fmi2SetupExperimentTYPE setup = (fmi2SetupExperimentTYPE)symbol(lib, "fmi2SetupExperiment");
-    fmi2ComponentTYPE enter_init = (fmi2ComponentTYPE)symbol(lib, "fmi2EnterInitializationMode");
-    fmi2ComponentTYPE exit_init = (fmi2ComponentTYPE)symbol(lib, "fmi2ExitInitializationMode");
-    fmi2ComponentTYPE terminate = (fmi2ComponentTYPE)symbol(lib, "fmi2Terminate");
-    fmi2SetRealTYPE set_real = (fmi2SetRealTYPE)symbol(lib, "fmi2SetReal");
-    fmi2GetRealTYPE get_real = (fmi2GetRealTYPE)symbol(lib, "fmi2GetReal");
-    fmi2DoStepTYPE do_step = (fmi2DoStepTYPE)symbol(lib, "fmi2DoStep");
-
-    fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
-    fmi2Component c = instantiate("c_host", fmi2CoSimulation, guid, resources, &callbacks, 0, 1);
-    if (!c) {
-        fprintf(stderr, "c_host: fmi2Instantiate returned NULL\n");
-        return 1;
+    const char *v = use_fmi3 ? "fmi3" : "fmi2";
+    char name[64];
+#define SYMBOL(TYPE, SUFFIX) (snprintf(name, sizeof name, "%s%s", v, SUFFIX), \
+                              (TYPE)symbol(lib, name))
+    fmi2FreeInstanceTYPE free_instance = SYMBOL(fmi2FreeInstanceTYPE, "FreeInstance");
+    fmi2ComponentTYPE exit_init = SYMBOL(fmi2ComponentTYPE, "ExitInitializationMode");
+    fmi2ComponentTYPE terminate = SYMBOL(fmi2ComponentTYPE, "Terminate");
+    fmi2Component c;
+    if (use_fmi3) {
+        fmi3InstantiateCoSimulationTYPE instantiate3 =
+            SYMBOL(fmi3InstantiateCoSimulationTYPE, "InstantiateCoSimulation");
+        fmi3EnterInitializationModeTYPE enter3 =
+            SYMBOL(fmi3EnterInitializationModeTYPE, "EnterInitializationMode");
+        set3 = SYMBOL(fmi3SetFloat64TYPE, "SetFloat64");
+        get3 = SYMBOL(fmi3GetFloat64TYPE, "GetFloat64");
+        step3 = SYMBOL(fmi3DoStepTYPE, "DoStep");
+        c = instantiate3("c_host", guid, resources, false, true, false, false, NULL, 0, NULL,
+                         logger3, NULL);
+        if (!c) {
+            fprintf(stderr, "c_host: fmi3InstantiateCoSimulation returned NULL\n");
+            return 1;
+        }
+        CHECK((fmi2Status)enter3(c, false, 0.0, t0, false, 0.0), "fmi3EnterInitializationMode");
+    } else {
+        fmi2InstantiateTYPE instantiate = SYMBOL(fmi2InstantiateTYPE, "Instantiate");
+        fmi2SetupExperimentTYPE setup = SYMBOL(fmi2SetupExperimentTYPE, "SetupExperiment");
+        fmi2ComponentTYPE enter_init = SYMBOL(fmi2ComponentTYPE, "EnterInitializationMode");
+        set2 = SYMBOL(fmi2SetRealTYPE, "SetReal");
+        get2 = SYMBOL(fmi2GetRealTYPE, "GetReal");
+        step2 = SYMBOL(fmi2DoStepTYPE, "DoStep");
+        /* valid until fmi2FreeInstance, as the standard asks */
+        static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+        c = instantiate("c_host", fmi2CoSimulation, guid, resources, &callbacks, 0, 1);
+        if (!c) {
+            fprintf(stderr, "c_host: fmi2Instantiate returned NULL\n");
+            return 1;
+        }
+        CHECK(setup(c, 0, 0.0, t0, 0, 0.0), "fmi2SetupExperiment");
+        CHECK(enter_init(c), "fmi2EnterInitializationMode");
     }
-    CHECK(setup(c, 0, 0.0, t0, 0, 0.0), "fmi2SetupExperiment");
-    CHECK(enter_init(c), "fmi2EnterInitializationMode");
     for (int i = 10; i < argc; ++i) {
         fmi2ValueReference vr = (fmi2ValueReference)strtoul(argv[i], NULL, 10);
         const char *eq = strchr(argv[i], '=');
         fmi2Real value = eq ? atof(eq + 1) : 0.0;
-        CHECK(set_real(c, &vr, 1, &value), "fmi2SetReal (parameter)");
+        CHECK(set_real(c, &vr, 1, &value), "setReal (parameter)");
     }
-    CHECK(exit_init(c), "fmi2ExitInitializationMode");
+    CHECK(exit_init(c), "exitInitializationMode");
 
     FILE *in = fopen(argv[4], "r"), *out = fopen(argv[5], "w");
     if (!in || !out) {
@@ -189,7 +262,7 @@ int main(int argc, char **argv) {
     fprintf(out, "\"time\"");
     for (size_t j = 0; j < n_out; ++j) fprintf(out, ",\"vr%u\"", out_vr[j]);
     fputc('\n', out);
-    CHECK(get_real(c, out_vr, n_out, y), "fmi2GetReal");
+    CHECK(get_real(c, out_vr, n_out, y), "getReal");
     fprintf(out, "%.17g", t0);
     for (size_t j = 0; j < n_out; ++j) fprintf(out, ",%.17g", y[j]);
     fputc('\n', out);
@@ -208,16 +281,16 @@ int main(int argc, char **argv) {
             p = end;
         }
         const double t = t0 + (double)k * h;
-        CHECK(set_real(c, in_vr, n_in, u), "fmi2SetReal");
-        CHECK(do_step(c, t, h, 1), "fmi2DoStep");
-        CHECK(get_real(c, out_vr, n_out, y), "fmi2GetReal");
+        CHECK(set_real(c, in_vr, n_in, u), "setReal");
+        CHECK(do_step(c, t, h), "doStep");
+        CHECK(get_real(c, out_vr, n_out, y), "getReal");
         fprintf(out, "%.17g", t0 + (double)(k + 1) * h);
         for (size_t j = 0; j < n_out; ++j) fprintf(out, ",%.17g", y[j]);
         fputc('\n', out);
     }
     fclose(in);
     fclose(out);
-    CHECK(terminate(c), "fmi2Terminate");
+    CHECK(terminate(c), "terminate");
     free_instance(c);
     dlclose(lib);
     return 0;
