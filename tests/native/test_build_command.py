@@ -86,3 +86,23 @@ def test_with_ziglang_every_platform_gets_its_zig_target(monkeypatch):
     assert chosen == {"linux64": ["zig", "cc", "-target", "x86_64-linux-gnu.2.17"],
                       "win64": ["zig", "cc", "-target", "x86_64-windows-gnu"],
                       "darwin64": ["zig", "cc", "-target", "x86_64-macos"]}
+
+
+def test_fmi3_without_ziglang_names_the_four_tuples_left_out(monkeypatch, tmp_path, capsys):
+    if native.native_supported():
+        pytest.skip(native.native_supported())
+    monkeypatch.setattr(native, "zig_compiler", lambda: None)
+    calls = []
+    monkeypatch.setattr(cosim.cli.build, "build_native3_all",
+                        lambda out, platforms: calls.append((out, platforms)) or {})
+    assert main(["build", "--fmus", "native", "--fmi", "3", "--platforms", "all",
+                 "--out", str(tmp_path)]) == 0
+    assert capsys.readouterr().out.splitlines() == [
+        "cosim build: the ziglang package (extra native-cross) is not installed: built "
+        "x86_64-linux, left out aarch64-linux, x86_64-windows, x86_64-darwin, aarch64-darwin."]
+    assert calls == [(tmp_path / "native-fmi3", {"x86_64-linux": None})]
+
+
+def test_platforms_with_the_python_flavour_is_a_clear_error(tmp_path, capsys):
+    assert main(["build", "--fmus", "python", "--fmi", "3", "--out", str(tmp_path)]) == 2
+    assert "--fmus python builds none" in capsys.readouterr().err

@@ -167,3 +167,39 @@ def test_the_grouping_refuses_an_array_that_does_not_start_at_one():
     table = [Variable("x[2]", "Real", "output", 0.0, "an element")]
     with pytest.raises(Exception, match=r"x\[2\] is an array element that does not follow"):
         fmi3_variables(table)
+
+
+def _slave(path, unzipdir, name="s"):
+    md = read_model_description(str(path))
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=unzipdir),
+                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    fmu.instantiate()
+    fmu.enterInitializationMode(startTime=0.0)
+    fmu.exitInitializationMode()
+    return fmu, {v.name: v.valueReference for v in md.modelVariables}
+
+
+def test_a_serialized_fmi3_state_continues_bitwise_in_a_new_instance(native3_fmus, tmp_path):
+    path = native3_fmus["SuspensionController"]
+    a, vr = _slave(path, tmp_path / "a", "a")
+    b, _ = _slave(path, tmp_path / "b", "b")
+    ins = [vr["body_displacement"], vr["body_velocity"], vr["body_acceleration"]]
+    outs = [vr["actuator_force"], vr["W_norm"], vr["S"]]
+    try:
+        for k in range(30):
+            a.setFloat64(ins, [0.01 * np.sin(k), 0.1 * np.cos(k), 0.5])
+            a.doStep(k * H, H)
+        state = a.getFMUState()
+        b.setFMUState(b.deserializeFMUState(a.serializeFMUState(state)))
+        a.freeFMUState(state)
+        rows = {id(a): [], id(b): []}
+        for fmu in (a, b):
+            for k in range(30, 60):
+                fmu.setFloat64(ins, [0.01 * np.sin(k), 0.1 * np.cos(k), 0.5])
+                fmu.doStep(k * H, H)
+                rows[id(fmu)].append(fmu.getFloat64(outs) + fmu.getFloat64([vr["W_hat"]], 64))
+        assert np.any(np.array(rows[id(a)]) != 0)
+        np.testing.assert_array_equal(rows[id(a)], rows[id(b)])
+    finally:
+        a.freeInstance()
+        b.freeInstance()

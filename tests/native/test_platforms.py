@@ -274,3 +274,18 @@ def test_fmi3_aarch64_linux_under_qemu_equals_fmi2(cross3, linux64, tmp_path, na
     out = _run([qemu, "-L", str(AARCH64_SYSROOT)], host,
                folder / "binaries" / "aarch64-linux" / f"{name}.so", folder, tmp_path)
     _assert_close(out, _fmi2_scalars(linux64, name), name, "FMI 3 aarch64")
+
+
+@pytest.mark.parametrize("name", sorted(PORTS))
+def test_fmi3_x86_64_windows_under_wine_equals_fmi2(cross3, linux64, tmp_path_factory, name):
+    wine = shutil.which("wine") or shutil.which("wine64")
+    if wine is None:
+        pytest.skip("wine is not installed (Debian wine64)")
+    work = tmp_path_factory.mktemp(f"win3_{name}")
+    host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
+    env = {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64",
+           "WINEPREFIX": str(tmp_path_factory.getbasetemp() / "wineprefix")}
+    folder = cross3[name]
+    out = _run([wine], host, folder / "binaries" / "x86_64-windows" / f"{name}.dll", folder,
+               work, env, path=lambda p: "Z:" + str(p).replace("/", "\\"))
+    _assert_close(out, _fmi2_scalars(linux64, name), name, "FMI 3 x86_64-windows")
