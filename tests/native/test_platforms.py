@@ -13,10 +13,12 @@ The outputs of 1000 steps of random inputs are compared with those of the linux6
 (also zig-built, glibc 2.17) in the same host on this machine, to 1e-12 of each column's
 peak (the bound of the plant against its Python core). Measured: aarch64 bitwise equal
 (``-ffp-contract=off`` keeps clang from fusing a*b + c, which aarch64 could); win64 bitwise
-except the controller's ``W_norm`` = sqrt(W.W), 1.4e-16 of its peak (one rounding, while
-W_hat itself is bitwise equal: the square root or the summation order of the Windows
-build's C library, under wine's msvcrt). Each test skips, saying why, where its tool is
-missing.
+except the controller's ``W_norm``, 1.4e-16 of its peak. The cause is ``exp``: the Windows C
+library's (wine's here) differs from glibc's in the last bit for about 10 % of arguments
+(19 254 of 200 000 random ones of exp(-0.3 x), x in [0, 100); sqrt agreed on all 200 000),
+which reaches the weights of rules whose membership is tiny: the recorded W_hat[1],
+W_hat[64] and the force stay bitwise equal, the norm over all 64 weights does not. Each
+test skips, saying why, where its tool is missing.
 """
 
 from __future__ import annotations
