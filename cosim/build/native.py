@@ -15,7 +15,11 @@ A native FMU has the same interface as its pythonfmu twin, because both come fro
 * ``binaries/linux64/<id>.so`` is compiled from the files in the FMU's ``sources/``
   (every C file and header it needs, the FMI 2.0 headers from fmpy's ``c-code`` folder
   among them), so that a tool can compile the same sources for its own platform
-  (``fmpy.build.build_platform_binary``).
+  (``fmpy.build.build_platform_binary``); with ``platforms`` (:func:`select_platforms`,
+  ``cosim build --platforms all``) also ``win64/<id>.dll`` and ``darwin64/<id>.dylib``,
+  cross-built with ``python -m ziglang cc`` (:data:`FMI2_PLATFORMS`).
+
+The FMI 3.0 variants are built by :mod:`cosim.build.native_fmi3` from the same sources.
 
 The C lives in the packages' ``native/`` folders: the shared FMI 2.0 layer in
 ``fmu_common/native``, each model's equations and glue in its own package's.
