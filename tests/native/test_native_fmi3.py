@@ -9,13 +9,16 @@ outputs are compared bitwise.
 from __future__ import annotations
 
 import zipfile
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
+import fmpy
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Slave, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
+from lxml import etree
 
 from cosim.build import native
 from cosim.build.native_fmi3 import build_native3_all, fmi3_variables
@@ -203,3 +206,36 @@ def test_a_serialized_fmi3_state_continues_bitwise_in_a_new_instance(native3_fmu
     finally:
         a.freeInstance()
         b.freeInstance()
+
+
+def test_the_build_description_follows_the_standards_schema(native3_fmus):
+    xsd = Path(fmpy.__file__).parent / "schema" / "fmi3" / "fmi3BuildDescription.xsd"
+    schema = etree.XMLSchema(etree.parse(str(xsd)))
+    for path in native3_fmus.values():
+        with zipfile.ZipFile(path) as z:
+            document = etree.fromstring(z.read("sources/buildDescription.xml"))
+        assert schema.validate(document), schema.error_log
+
+
+def test_a_refusal_reaches_the_fmi3_logger_once_with_its_percent_sign(native3_fmus, tmp_path):
+    messages = []
+
+    def log(env, status, category, message):
+        messages.append((status, message.decode()))
+
+    callback = fmi3LogMessageCallback(log)
+    path = native3_fmus["SuspensionController"]
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path), unzipdir=tmp_path / "u"),
+                    modelIdentifier="SuspensionController", instanceName="log")
+    fmu.instantiate(loggingOn=True, logMessage=callback)
+    try:
+        fmu.enterInitializationMode(startTime=0.0)
+        fmu.setString([vr["law"]], ["100%s"])
+        with pytest.raises(Exception, match=r"status 3 \(error\)"):
+            fmu.exitInitializationMode()
+    finally:
+        fmu.freeInstance()
+    errors = [m for s, m in messages if s == 3]
+    assert len(errors) == 1 and "'100%s'" in errors[0] and "%%" not in errors[0], messages
