@@ -15,7 +15,11 @@ A native FMU has the same interface as its pythonfmu twin, because both come fro
 * ``binaries/linux64/<id>.so`` is compiled from the files in the FMU's ``sources/``
   (every C file and header it needs, the FMI 2.0 headers from fmpy's ``c-code`` folder
   among them), so that a tool can compile the same sources for its own platform
-  (``fmpy.build.build_platform_binary``).
+  (``fmpy.build.build_platform_binary``); with ``platforms`` (:func:`select_platforms`,
+  ``cosim build --platforms all``) also ``win64/<id>.dll`` and ``darwin64/<id>.dylib``,
+  cross-built with ``python -m ziglang cc`` (:data:`FMI2_PLATFORMS`).
+
+The FMI 3.0 variants are built by :mod:`cosim.build.native_fmi3` from the same sources.
 
 The C lives in the packages' ``native/`` folders: the shared FMI 2.0 layer in
 ``fmu_common/native``, each model's equations and glue in its own package's.
@@ -48,18 +52,29 @@ from cosim.errors import ConfigurationError, CosimError
 
 logger = logging.getLogger(__name__)
 
-#: Flags of every native build: C99 (which also keeps the compiler from contracting a*b + c
-#: into a fused multiply-add, so the arithmetic is the Python core's), every warning an
-#: error, position-independent, only the FMI functions exported.
-CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC",
-          "-fvisibility=hidden")
+#: Flags of every native build: C99, no contraction of a*b + c into a fused multiply-add
+#: (gcc's -std=c99 implies it, clang's -- zig cc's -- does not, and aarch64 has FMA in
+#: its baseline), so the arithmetic is the Python core's on every platform; every warning
+#: an error, position-independent, only the FMI functions exported.
+CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-ffp-contract=off",
+          "-fPIC", "-fvisibility=hidden")
 #: The FMI 2.0 headers a native FMU is compiled against (shipped by fmpy, copied into the
 #: FMU's ``sources/``).
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+#: The FMI 3.0 headers (fmpy's too), for the FMI 3.0 variant.
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 #: The generated header of value references (see the module docstring).
 VARIABLES_HEADER = "fmu_variables.h"
-#: The folder of the FMI 2.0 binaries this build makes.
+#: The folder of the FMI 2.0 binary of the running platform (the system compiler's).
 PLATFORM = "linux64"
+#: Every FMI 2.0 platform folder ``--platforms all`` builds: the ``zig cc`` target and the
+#: binary's suffix. linux64 links against glibc 2.17, so it loads on any distribution since
+#: 2014.
+FMI2_PLATFORMS: dict[str, tuple[str, str]] = {
+    "linux64": ("x86_64-linux-gnu.2.17", ".so"),
+    "win64": ("x86_64-windows-gnu", ".dll"),
+    "darwin64": ("x86_64-macos", ".dylib"),
+}
 GENERATION_TOOL = "ft-suspension-cosim native build (cosim.build.native)"
 
 
@@ -83,6 +98,38 @@ NATIVE_MODELS: dict[str, NativeModel] = {
 LAYER_FOLDER = "fmu_common/native"
 
 
+def zig_compiler() -> list[str] | None:
+    """``python -m ziglang cc`` when the PyPI package ``ziglang`` (the extra
+    ``native-cross``) is installed, else None: the cross-compiler of ``--platforms all``."""
+    if importlib.util.find_spec("ziglang") is None:
+        return None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def select_platforms(request: str | None, table: dict[str, tuple[str, str]],
+                     host: str) -> tuple[dict[str, list[str] | None], list[str]]:
+    """The platforms a build makes and those it leaves out.
+
+    ``request`` is None (the running platform, with the system compiler), ``"all"`` or a
+    comma-separated list of ``table``'s names. Returns ``{platform: compiler or None (the
+    default one)}`` and the requested platforms left out because ``ziglang`` is missing
+    (the running platform is then built with the system compiler).
+    """
+    if request is None:
+        return {host: None}, []
+    names = list(table) if request == "all" else [n.strip() for n in request.split(",")]
+    unknown = [n for n in names if n not in table]
+    if unknown or not names:
+        raise ConfigurationError(f"--platforms {request!r}: {', '.join(unknown) or 'empty'} "
+                                 f"is not a platform; use 'all' or some of "
+                                 f"{', '.join(table)}.")
+    zig = zig_compiler()
+    if zig is None:
+        left_out = [n for n in names if n != host]
+        return ({host: None} if host in names else {}), left_out
+    return {n: [*zig, "-target", table[n][0]] for n in names}, []
+
+
 def native_supported() -> str | None:
     """None if native FMUs can be built here, else why not (one sentence)."""
     if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
@@ -100,14 +147,23 @@ def fmi2_header_dir() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def c_files(name: str) -> list[Path]:
-    """Every C file and header of the native FMU ``name`` in the installed packages."""
+#: The files of the shared layer that only the FMI 3.0 variant compiles (the FMI 3.0
+#: wrapper), and those only the FMI 2.0 one does (the FMI 2.0 model-exchange refusals).
+FMI3_ONLY = ("fmi3_cs.c", "fmi3_unoffered.c", "fmi3_instance.h")
+FMI2_ONLY = ("fmi2_me.c",)
+
+
+def c_files(name: str, fmi: int = 2) -> list[Path]:
+    """Every C file and header of the native FMU ``name`` (FMI ``fmi``, 2 or 3) in the
+    installed packages."""
     model = _model(name)
+    skip = FMI3_ONLY if fmi == 2 else FMI2_ONLY
     files = []
     for folder in (LAYER_FOLDER, *model.folders):
         package, _, sub = folder.partition("/")
         path = package_dir(package) / sub
-        files += sorted(p for p in path.iterdir() if p.suffix in (".c", ".h"))
+        files += sorted(p for p in path.iterdir()
+                        if p.suffix in (".c", ".h") and p.name not in skip)
     if len({p.name for p in files}) != len(files):
         raise ConfigurationError(f"The C files of the native {name} do not have unique names "
                                  f"(sources/ is one folder).")
@@ -237,14 +293,17 @@ def _guid(identifier: str, files: dict[str, bytes], cls) -> str:
     return str(uuid.UUID(bytes=digest.digest()[:16]))
 
 
-def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
+def stage_sources(name: str, folder: Path, fmi: int = 2,
+                  extra: dict[str, bytes] | None = None) -> tuple[list[str], str]:
     """Write every source file of the native FMU ``name`` into ``folder`` (the generated
-    header included); return the C files to compile and the GUID."""
+    header included; for ``fmi`` 3 also the FMI 3.0 headers and the ``extra`` files, which
+    cosim.build.native_fmi3 generates); return the C files to compile and the GUID."""
     cls = slave_class(name)
     source = FMU_SOURCES[name]
-    files = {p.name: p.read_bytes() for p in c_files(name)}
-    for header in FMI2_HEADERS:
+    files = {p.name: p.read_bytes() for p in c_files(name, fmi)}
+    for header in FMI2_HEADERS + (FMI3_HEADERS if fmi == 3 else ()):
         files[header] = (fmi2_header_dir() / header).read_bytes()
+    files.update(extra or {})
     guid = _guid(name, files, cls)
     variable_step = source.capabilities.get("canHandleVariableCommunicationStepSize", False)
     files[VARIABLES_HEADER] = variables_header(cls.VARIABLES, name, guid,
@@ -258,12 +317,16 @@ def stage_sources(name: str, folder: Path) -> tuple[list[str], str]:
 def compile_binary(sources_dir: Path, c_names: list[str], out: Path,
                    extra_flags: tuple[str, ...] = (), compiler: list[str] | None = None) -> None:
     """Compile the C files of ``sources_dir`` into the shared library ``out`` (libc and
-    libm only)."""
+    libm only). A Windows target (``-target *-windows-*``) takes no ``-fPIC`` (a DLL is
+    relocatable anyway) and exports only what ``__declspec(dllexport)`` marks."""
     compiler = compiler or find_compiler()
     if compiler is None:
         raise CosimError("No C compiler found (cc, or the ziglang package): the native FMUs "
                          "cannot be built.")
-    cmd = [*compiler, *CFLAGS, *extra_flags, "-shared", "-I", str(sources_dir), "-o", str(out),
+    flags = CFLAGS
+    if any("windows" in part for part in compiler):
+        flags = tuple(f for f in CFLAGS if f != "-fPIC")
+    cmd = [*compiler, *flags, *extra_flags, "-shared", "-I", str(sources_dir), "-o", str(out),
            *(str(sources_dir / n) for n in c_names), "-lm"]
     proc = subprocess.run(cmd, check=False, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -272,11 +335,15 @@ def compile_binary(sources_dir: Path, c_names: list[str], out: Path,
 
 def build_native_fmu(name: str, out_dir: str | Path = "build/fmus/native",
                      extra_flags: tuple[str, ...] = (),
-                     compiler: list[str] | None = None) -> Path:
+                     compiler: list[str] | None = None,
+                     platforms: dict[str, list[str] | None] | None = None) -> Path:
     """Build the native FMU ``name`` into ``out_dir/<name>.fmu`` and return its path.
 
-    ``extra_flags`` are added to the compiler's (a sanitizer build, say).
+    ``extra_flags`` are added to the compiler's (a sanitizer build, say). ``platforms``
+    maps FMI 2.0 platform folders to their compilers (:func:`select_platforms`); by default
+    only linux64 with ``compiler`` (or the system one).
     """
+    platforms = platforms or {PLATFORM: compiler}
     _model(name)
     why = native_supported() if compiler is None else None
     if why:
@@ -288,11 +355,13 @@ def build_native_fmu(name: str, out_dir: str | Path = "build/fmus/native",
     with tempfile.TemporaryDirectory(prefix="cosim_native_") as tmp:
         sources = Path(tmp) / "sources"
         c_names, guid = stage_sources(name, sources)
-        binary = Path(tmp) / f"{name}.so"
-        compile_binary(sources, c_names, binary, extra_flags, compiler)
         entries = {"modelDescription.xml": base_model_description(
             cls, name, guid, c_names, source.capabilities)}
-        entries[f"binaries/{PLATFORM}/{name}.so"] = binary.read_bytes()
+        for folder, cc in platforms.items():
+            binary = Path(tmp) / folder / f"{name}{FMI2_PLATFORMS[folder][1]}"
+            binary.parent.mkdir()
+            compile_binary(sources, c_names, binary, extra_flags, cc)
+            entries[f"binaries/{folder}/{binary.name}"] = binary.read_bytes()
         for path in sorted(sources.iterdir()):
             entries[f"sources/{path.name}"] = path.read_bytes()
         fmu = out_dir / f"{name}.fmu"
