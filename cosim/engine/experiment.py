@@ -4,9 +4,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -94,7 +94,7 @@ class ForceCommand:
     name: str = "open-loop"
 
     @classmethod
-    def passive(cls) -> "ForceCommand":
+    def passive(cls) -> ForceCommand:
         return cls(lambda t: np.zeros_like(t), name="passive")
 
 

@@ -22,9 +22,17 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy import platform as fmpy_platform
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
-                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
-                       fmi2Real, fmi2ValueReference, free)
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+    free,
+)
 
 from cosim.errors import ConfigurationError, FMUStepError
 
@@ -210,7 +218,7 @@ class FMUInstance:
         self._call(self._fmu.setReal, vrs, values, what="setReal")
 
     def real_port(self, inputs: list[str], outputs: list[str],
-                  step_size: float = 0.0) -> "RealPort":
+                  step_size: float = 0.0) -> RealPort:
         """Batched, allocation-free access to some Real inputs and outputs (for the loop);
         ``step_size`` is the communication step its raw doStep calls pass."""
         return RealPort(self, self.value_references(inputs), self.value_references(outputs),

@@ -67,10 +67,10 @@ import logging
 import math
 import signal
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from time import perf_counter
-from typing import Callable
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -146,7 +146,8 @@ def _local(name: str) -> str:
 
 def run(plant_fmu: str | Path, experiment: Experiment, *,
         controller: ControllerFMU | ForceCommand | None = None,
-        plant_parameters: dict | None = None, keep_in_memory: bool = True, controller_outputs: list[str] | None = None,
+        plant_parameters: dict | None = None, keep_in_memory: bool = True,
+        controller_outputs: list[str] | None = None,
         block_rows: int = BLOCK_ROWS, force_interpolation: str = "linear",
         outputs: Callable | None = None, progress: Callable[[float], None] | None = None,
         accumulators: Callable | None = None) -> SimulationResult:

@@ -12,9 +12,16 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from cosim import defaults
-from cosim.engine.controllers import (CONTROLLER_PRESETS, SCALAR_DIAGNOSTICS,
-                                      controller_parameters, design_settings, fmu_of,
-                                      make_controller, preset_conflicts, scalar_diagnostics)
+from cosim.engine.controllers import (
+    CONTROLLER_PRESETS,
+    SCALAR_DIAGNOSTICS,
+    controller_parameters,
+    design_settings,
+    fmu_of,
+    make_controller,
+    preset_conflicts,
+    scalar_diagnostics,
+)
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
 from cosim.engine.parameters import check_parameters, parameter_defaults
@@ -60,7 +67,7 @@ class RunPoint:
     """A sampled road shorter than the run: 'error' or 'hold' its last height."""
 
     @classmethod
-    def from_settings(cls, settings: dict) -> "RunPoint":
+    def from_settings(cls, settings: dict) -> RunPoint:
         """A point from flat settings: run settings by their names, ``plant.NAME`` for a
         plant parameter, any other name a controller parameter (the sweep's keys). The
         passive controller has no parameters: a sweep that combines it with gains of the

@@ -28,8 +28,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
-from cosim.build.host_paths import (embedded_paths, model_identifier, module_folder,
-                                    third_party_imports)
+from cosim.build.host_paths import (
+    embedded_paths,
+    model_identifier,
+    module_folder,
+    third_party_imports,
+)
 from cosim.build.standalone import is_standalone, libpython_path
 from cosim.errors import ConfigurationError
 

@@ -284,7 +284,8 @@ def write_ssd(spec: LoopSpec, model_descriptions: dict, sources: dict[str, str])
             ET.SubElement(u, _q("ssc", "BaseUnit"),
                           {k: str(e) for k, e in UNIT_BASE_EXPONENTS.get(unit, {}).items()})
     experiment = ET.SubElement(root, _q("ssd", "DefaultExperiment"), {
-        "startTime": xml_value(float(spec.start_time)), "stopTime": xml_value(float(spec.stop_time))})
+        "startTime": xml_value(float(spec.start_time)),
+        "stopTime": xml_value(float(spec.stop_time))})
     annotations = ET.SubElement(experiment, _q("ssd", "Annotations"))
     annotation = ET.SubElement(annotations, _q("ssc", "Annotation"),
                                {"type": "com.opensimulationplatform"})

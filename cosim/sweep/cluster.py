@@ -250,7 +250,7 @@ class DaskRunner:
         self._context = None
         self._batches = 0
 
-    def __enter__(self) -> "DaskRunner":
+    def __enter__(self) -> DaskRunner:
         self._context = dask_client(self.scheduler, self.workers,
                                     self.distributor.log_level)
         self.client = self._context.__enter__()

@@ -50,7 +50,8 @@ def run_rows(result: SweepResult) -> tuple[list[str], list[dict]]:
         settings = dict(run.settings)
         row = {"run": run.index}
         for key in keys:
-            row[key] = settings.get(key, getattr(run.point, key, None) if key in RUN_DEFAULTS else None)
+            default = getattr(run.point, key, None) if key in RUN_DEFAULTS else None
+            row[key] = settings.get(key, default)
         if record is None:
             row.update({m: None for m in metrics}, error="not run (the sweep was interrupted)",
                        elapsed_s=None, worker="")

@@ -109,7 +109,8 @@ def _structure(result: TuningResult, best: Trial) -> str:
     damping = m_s * (k_s + 1.0)
     spring = damping * (float(values["K"]) + float(values["Lambda"]))
     return (f"In the structure's terms (U ≈ −m_s (k_s + 1)(x2 + (K + Λ) x1 + KΛ ∫x1 "
-            f"+ ∫e_u) while the FLS is nearly constant), trial {best.number} is a sky-hook damper of "
+            f"+ ∫e_u) while the FLS is nearly constant), trial {best.number} is a sky-hook "
+            f"damper of "
             f"{damping:.0f} N·s/m with a sky spring of {spring:.0f} N/m; however small k_s, "
             f"the damping stays above m_s = {m_s:.0f} N·s/m, and it acts through the delay.")
 

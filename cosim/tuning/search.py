@@ -27,10 +27,15 @@ from cosim.errors import ConfigurationError, SettingsError
 from cosim.sweep.cluster import DaskRunner
 from cosim.sweep.execute import execute_run
 from cosim.sweep.spec import SweepRun
-from cosim.tuning.evaluate import (DELAY_FACTORS, Evaluation, Limits,
-                                   Scenario, evaluate)
-from cosim.tuning.space import (DEFAULT_OBJECTIVES, SEARCH_SPACES, TUNABLE, Gain,
-                                objective_problems, search_space)
+from cosim.tuning.evaluate import DELAY_FACTORS, Evaluation, Limits, Scenario, evaluate
+from cosim.tuning.space import (
+    DEFAULT_OBJECTIVES,
+    SEARCH_SPACES,
+    TUNABLE,
+    Gain,
+    objective_problems,
+    search_space,
+)
 
 __all__ = ["REFERENCES", "Trial", "TuningResult", "TuningSetup", "pareto_front", "tune"]
 

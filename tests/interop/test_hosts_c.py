@@ -242,7 +242,8 @@ def test_host_env_command_prints_what_the_host_needs(flavour, flavour_fmus, caps
     assert "PYTHONPATH: not needed (the FMU appends" in text
 
 
-_SITECUSTOMIZE = '''"""Imported by the embedded interpreter at start-up: leaves a mark when it finalises."""
+_SITECUSTOMIZE = '''"""Imported by the embedded interpreter at start-up: leaves a mark when it
+finalises."""
 import atexit
 import os
 

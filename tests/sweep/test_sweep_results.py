@@ -10,7 +10,6 @@ import pytest
 from cosim.sweep.execute import SweepResult
 from cosim.sweep.spec import expand, spec_from_dict
 
-
 # -- tables and plots, from a synthetic result --------------------------------------------
 
 def _record(value, diverged=False, error=""):

@@ -15,8 +15,7 @@ from cosim.cli.main import build_parser
 from cosim.cli.run import OPTION_DEFAULTS, _point, _resolve
 from cosim.interop.ssp import read_ssv
 from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
-from cosim.tuning.evaluate import (DELAY_FACTORS, UNSTABLE_VIOLATION,
-                                   Limits, Scenario, evaluate)
+from cosim.tuning.evaluate import DELAY_FACTORS, UNSTABLE_VIOLATION, Limits, Scenario, evaluate
 from cosim.tuning.search import TuningSetup, pareto_front
 from cosim.tuning.space import SEARCH_SPACES, objective_problems, search_space
 
