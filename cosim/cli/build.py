@@ -48,10 +48,10 @@ def add_parser(subparsers):
     p.add_argument("--platforms", default=None, metavar="LIST",
                    help="native binaries to build: 'all' or a comma-separated list "
                         "(FMI 2.0: linux64,win64,darwin64; FMI 3.0: x86_64-linux,"
-                        "aarch64-linux,x86_64-windows,x86_64-darwin,aarch64-darwin); "
-                        "default: the running platform")
+                        "aarch64-linux,x86_64-windows,x86_64-darwin,aarch64-darwin) "
+                        "(default: the running platform)")
     p.add_argument("--fmi", choices=("2", "3"), default="2",
-                   help="FMI version of the native FMUs (default 2; 3 writes DIR/native-fmi3)")
+                   help="FMI version of the native FMUs; 3 writes DIR/native-fmi3 (default: 2)")
     return cmd_build
 
 
