@@ -93,6 +93,7 @@ NATIVE_MODELS: dict[str, NativeModel] = {
     "QuarterCarPlant": NativeModel("QuarterCarPlant", ("fmu_plant/native",)),
     "SuspensionController": NativeModel("SuspensionController",
                                         ("fmu_controller/native", "fmu_controller/native/fmu")),
+    "InputDelay": NativeModel("InputDelay", ("fmu_delay/native",)),
 }
 
 LAYER_FOLDER = "fmu_common/native"
