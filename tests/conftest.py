@@ -1,10 +1,10 @@
 """Shared fixtures: the project's FMUs, built once per test session from source.
 
-Two flavours of the plant and the controller exist (docs/native-fmus.md): ``fmus`` holds the
-pythonfmu FMUs of every model, ``native_fmus`` the C ones of the plant and the controller.
-A test that takes ``flavour_fmus`` runs once per :data:`FLAVOURS` entry: with every FMU of
-``fmus``, and with the native plant and controller in place of the Python ones (road, delay
-and baseline exist only as Python FMUs).
+Two flavours of the plant, the controller and the input delay exist (docs/native-fmus.md):
+``fmus`` holds the pythonfmu FMUs of every model, ``native_fmus`` the C ones of
+``cosim.build.native.NATIVE_MODELS``. A test that takes ``flavour_fmus`` runs once per
+:data:`FLAVOURS` entry: with every FMU of ``fmus``, and with the native ones in place of the
+Python ones (road and baseline exist only as Python FMUs).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def native_fmus(tmp_path_factory):
-    """``{model_identifier: path}`` of freshly built native FMUs (plant and controller)."""
+    """``{model_identifier: path}`` of freshly built native FMUs (every NATIVE_MODELS entry)."""
     why = native_supported()
     if why:
         pytest.skip(f"native FMUs cannot be built here: {why}")

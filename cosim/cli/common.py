@@ -222,10 +222,10 @@ def add_fmu_options(p: argparse.ArgumentParser, fmu_help: str = PREBUILT_IN) -> 
     """``--fmu-dir`` and ``--fmus``, the same in every command that runs FMUs."""
     p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help)
     p.add_argument("--fmus", choices=FLAVOURS, default=None,
-                   help="the flavour of the plant and controller FMUs: native (C, built for "
-                        "this machine) or python (pythonfmu); default: native where it is "
-                        "built (in DIR/native with --fmu-dir, else where a C compiler is "
-                        "found), python otherwise. The road, delay and baseline FMUs are "
+                   help="the flavour of the plant, controller and delay FMUs: native (C, "
+                        "built for this machine) or python (pythonfmu); default: native where "
+                        "it is built (in DIR/native with --fmu-dir, else where a C compiler is "
+                        "found), python otherwise. The road-player and baseline FMUs are "
                         "Python FMUs")
 
 
@@ -234,7 +234,7 @@ def fmu_paths(fmu_dir: str | Path | None, out: Path, names=tuple(FMU_SOURCES),
     """The FMUs ``names``: prebuilt in ``fmu_dir`` (the native flavour in ``fmu_dir/native``),
     or built from source into ``OUT/fmus`` (``OUT/fmus/native``). ``flavour`` ("python",
     "native", or None: native where it is built, see :func:`add_fmu_options`) chooses the
-    plant's and controller's; every other FMU is a Python FMU."""
+    flavour of those in NATIVE_MODELS; every other FMU is a Python FMU."""
     natives = [n for n in names if n in NATIVE_MODELS] if flavour != "python" else []
     if flavour == "native" and not natives:
         raise ConfigurationError(f"--fmus native: none of {', '.join(names)} has a native "

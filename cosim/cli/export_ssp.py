@@ -7,6 +7,7 @@ from pathlib import Path
 
 from cosim import defaults
 from cosim.build import FMU_SOURCES
+from cosim.build.native import NATIVE_MODELS
 from cosim.cli.common import (
     EXIT_OK,
     add_experiment_options,
@@ -24,7 +25,6 @@ from cosim.interop.ssp import PARAMETER_SET, components, export_ssp, loop_spec, 
 #: Controllers an SSP can hold: those of a controller FMU (not passive).
 SSP_CONTROLLERS = tuple(name for name, preset in CONTROLLER_PRESETS.items() if preset)
 #: The FMUs with a native flavour.
-PLANT, CONTROLLER = "QuarterCarPlant", "SuspensionController"
 
 HELP = "write the closed loop (road, controller, delay, plant) as an SSP"
 DESCRIPTION = """\
@@ -64,11 +64,11 @@ def add_parser(subparsers):
 
 
 def ssp_fmus(fmu_dir: str | None, flavour: str | None, tmp: Path) -> dict[str, Path]:
-    """The FMUs to pack: those of ``fmu_dir`` (the native plant and controller from
-    ``fmu_dir/native`` where the flavour asks for them), or, without it, the native plant and
-    controller built into ``tmp`` where the flavour asks for them; the SSP export builds the
-    rest from source."""
-    natives = (PLANT, CONTROLLER)
+    """The FMUs to pack: those of ``fmu_dir`` (the native ones -- every model of
+    :data:`cosim.build.native.NATIVE_MODELS` -- from ``fmu_dir/native`` where the flavour asks
+    for them), or, without it, the native ones built into ``tmp`` where the flavour asks for
+    them; the SSP export builds the rest from source."""
+    natives = tuple(n for n in NATIVE_MODELS if n in FMU_SOURCES)
     if fmu_dir is None:
         return {} if flavour == "python" else _native_or_none(tmp, flavour, natives)
     fmus = {n: Path(fmu_dir) / f"{n}.fmu" for n in FMU_SOURCES
@@ -79,7 +79,7 @@ def ssp_fmus(fmu_dir: str | None, flavour: str | None, tmp: Path) -> dict[str, P
 
 
 def _native_or_none(tmp: Path, flavour: str | None, natives) -> dict[str, Path]:
-    """The native plant and controller built into ``tmp``, or none where no compiler is
+    """The native FMUs built into ``tmp``, or none where no compiler is
     found and the flavour is the default."""
     try:
         return fmu_paths(None, tmp, natives, "native")
