@@ -16,8 +16,8 @@ Each test with FMUs runs with both flavours of the plant, the controller and the
 (``flavour``): :func:`cosim.interop.ssp.export_ssp` packs the FMU paths it is given, so the
 native SSP holds the native plant, controller and delay beside the Python road player.
 Measured, it gets the same figures: fmpy.ssp equals the cores' same scheme bit for bit (the
-native controller's round-off, about 1e-15 of the peak elsewhere, does not show in this loop) and the master's
-native loop from rest bit for bit.
+native controller's round-off, about 1e-15 of the peak elsewhere, does not show in this
+loop) and the master's native loop from rest bit for bit.
 """
 
 from __future__ import annotations
