@@ -94,6 +94,7 @@ NATIVE_MODELS: dict[str, NativeModel] = {
     "SuspensionController": NativeModel("SuspensionController",
                                         ("fmu_controller/native", "fmu_controller/native/fmu")),
     "InputDelay": NativeModel("InputDelay", ("fmu_delay/native",)),
+    "RoadPlayer": NativeModel("RoadPlayer", ("fmu_road/native",)),
 }
 
 LAYER_FOLDER = "fmu_common/native"

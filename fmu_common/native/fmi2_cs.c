@@ -60,6 +60,41 @@ void fmu_format_real(char *buf, size_t size, double x) {
     }
 }
 
+const char *fmu_resources(void *ctx) { return ((const FmuInstance *)ctx)->resources; }
+double fmu_start_time(void *ctx) { return ((const FmuInstance *)ctx)->start_time; }
+
+static int hex_digit(char c) {
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* The path of a resource location: "file:///p" and "file://localhost/p" give "/p" (with
+ * %XX decoded), "file:/p" gives "/p", anything else is taken as a path. NULL for NULL, an
+ * empty text or no memory. */
+static char *resource_path(const char *location) {
+    const char *p = location;
+    char *out, *o;
+    if (location == NULL || location[0] == '\0') return NULL;
+    if (strncmp(p, "file://localhost/", 17) == 0) p += 16;
+    else if (strncmp(p, "file:///", 8) == 0) p += 7;
+    else if (strncmp(p, "file:/", 6) == 0) p += 5;
+    else return fmu_strdup(location);
+    out = o = (char *)malloc(strlen(p) + 1);
+    if (out == NULL) return NULL;
+    for (; *p; ++p) {
+        if (p[0] == '%' && hex_digit(p[1]) >= 0 && hex_digit(p[2]) >= 0) {
+            *o++ = (char)(hex_digit(p[1]) * 16 + hex_digit(p[2]));
+            p += 2;
+        } else {
+            *o++ = *p;
+        }
+    }
+    *o = '\0';
+    return out;
+}
+
 char *fmu_strdup(const char *text) {
     size_t n = strlen(text) + 1;
     char *copy = (char *)malloc(n);
@@ -301,7 +336,6 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2Boolean loggingOn) {
     FmuInstance probe, *inst;
     size_t i;
-    (void)fmuResourceLocation;
     (void)visible;
     memset(&probe, 0, sizeof probe);
     if (functions != NULL) probe.callbacks = *functions;
@@ -326,10 +360,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->logging_on = loggingOn != fmi2False;
     inst->phase = PHASE_INSTANTIATED;
     inst->name = fmu_strdup(instanceName);
+    inst->resources = resource_path(fmuResourceLocation);
     inst->real_inputs = (size_t *)calloc(FMU_MODEL.n_variables + 1, sizeof(size_t));
     if (inst->name == NULL || inst->real_inputs == NULL || start_values(inst) != 0) {
         fmu_log(&probe, fmi2Error, "fmi2Instantiate: no memory.");
         free(inst->real_inputs);
+        free(inst->resources);
         free(inst->name);
         free(inst);
         return NULL;
@@ -353,6 +389,7 @@ void fmi2FreeInstance(fmi2Component c) {
     drop_core(inst);
     free_values(inst);
     free(inst->real_inputs);
+    free(inst->resources);
     free(inst->name);
     free(inst);
 }

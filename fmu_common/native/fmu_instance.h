@@ -25,6 +25,7 @@ typedef enum {
 
 typedef struct FmuInstance {
     char *name;
+    char *resources;  /* the resources folder as a path, or NULL (none given) */
     fmi2CallbackFunctions callbacks; /* a copy; any member may be NULL */
     int logging_on;
     FmuPhase phase;

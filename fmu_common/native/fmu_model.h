@@ -96,5 +96,10 @@ FMU_INTERNAL extern const FmuModel FMU_MODEL;
 FMU_INTERNAL void fmu_format_real(char *buf, size_t size, double x);
 /* Nonzero if x is neither NaN nor infinite (no libm). */
 FMU_INTERNAL int fmu_is_finite(double x);
+/* For the ctx the layer passes to check and create: the instance's resources folder as a
+ * file-system path (fmuResourceLocation without "file://", percent-decoded; FMI 3.0's
+ * resourcePath as it is), or NULL when the host gave none; and its start time. */
+FMU_INTERNAL const char *fmu_resources(void *ctx);
+FMU_INTERNAL double fmu_start_time(void *ctx);
 
 #endif /* FTSC_FMU_MODEL_H */
