@@ -77,7 +77,7 @@ def test_ecos_bundled_programs_can_be_made_executable():
 def test_ecos_in_a_fresh_process_outside_the_repository(flavour, exported_ssp, master_result,
                                                         tmp_path):
     """The FMUs' bundled modules, not the repository's, run in a fresh interpreter; with the
-    native plant, controller and delay, only the road player's slave is Python."""
+    native FMUs, no slave is Python."""
     why = ecos_usable()
     if why:
         pytest.skip(why)
@@ -95,9 +95,9 @@ def test_ecos_in_a_fresh_process_outside_the_repository(flavour, exported_ssp, m
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     # Each FMU's slave under the name unique to its build (cosim.build.isolation).
-    python_slaves = ["road_player_slave"]
+    python_slaves: list[str] = []
     native_slaves = ["quarter_car_plant_slave", "suspension_controller_slave",
-                     "input_delay_slave"]
+                     "input_delay_slave", "road_player_slave"]
     if flavour == "python":
         python_slaves, native_slaves = python_slaves + native_slaves, []
     for stem in python_slaves:

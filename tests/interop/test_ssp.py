@@ -12,9 +12,9 @@ Measured (1 s, h = 1 ms, bump, tau = 40 ms, x1(0) = 0.05 m, Gamma = 60):
 * The plant's actuator input is the controller's command exactly tau/h = 40 rows earlier:
   the delay FMU (delay tau - h) keeps the loop delay at tau under a Jacobi master.
 
-Each test with FMUs runs with both flavours of the plant, the controller and the delay
-(``flavour``): :func:`cosim.interop.ssp.export_ssp` packs the FMU paths it is given, so the
-native SSP holds the native plant, controller and delay beside the Python road player.
+Each test with FMUs runs with both flavours of the plant, the controller, the delay and the
+road player (``flavour``): :func:`cosim.interop.ssp.export_ssp` packs the FMU paths it is
+given, so the native SSP holds only native FMUs.
 Measured, it gets the same figures: fmpy.ssp equals the cores' same scheme bit for bit (the
 native controller's round-off, about 1e-15 of the peak elsewhere, does not show in this
 loop) and the master's native loop from rest bit for bit.
@@ -72,8 +72,8 @@ def test_the_archive_is_a_schema_valid_ssp_with_the_loop(flavour, exported_ssp):
         zipfile.ZipFile(exported_ssp).extractall(tmp)
         python = {model for model in COMPONENTS.values()
                   if needs_execution_tool(Path(tmp, "resources", f"{model}.fmu"))}
-    native = ({"QuarterCarPlant", "SuspensionController", "InputDelay"} if flavour == "native"
-              else set())
+    native = ({"QuarterCarPlant", "SuspensionController", "InputDelay", "RoadPlayer"}
+              if flavour == "native" else set())
     assert python == set(COMPONENTS.values()) - native
     params = ssp_module.read_parameter_sets(exported_ssp)
     assert params["plant"]["x1_0"] == PLANT_SET["x1_0"]
