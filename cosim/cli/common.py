@@ -222,11 +222,11 @@ def add_fmu_options(p: argparse.ArgumentParser, fmu_help: str = PREBUILT_IN) -> 
     """``--fmu-dir`` and ``--fmus``, the same in every command that runs FMUs."""
     p.add_argument("--fmu-dir", default=None, metavar="DIR", help=fmu_help)
     p.add_argument("--fmus", choices=FLAVOURS, default=None,
-                   help="the flavour of the plant, controller and delay FMUs: native (C, "
-                        "built for this machine) or python (pythonfmu); default: native where "
-                        "it is built (in DIR/native with --fmu-dir, else where a C compiler is "
-                        "found), python otherwise. The road-player and baseline FMUs are "
-                        "Python FMUs")
+                   help="the flavour of the plant, controller, delay and road-player FMUs: "
+                        "native (C, built for this machine) or python (pythonfmu); default: "
+                        "native where it is built (in DIR/native with --fmu-dir, else where a "
+                        "C compiler is found), python otherwise. The baseline FMUs are Python "
+                        "FMUs")
 
 
 def fmu_paths(fmu_dir: str | Path | None, out: Path, names=tuple(FMU_SOURCES),
