@@ -206,7 +206,9 @@ int rp_init(RoadPlayerCore *c, const RpParams *p, double t0, const char *resourc
     c->step_size = p->step_size;
     c->start_time = t0;
     if (p->road == RP_TABLE) {
-        const int absolute = p->table[0] == '/';
+        const char *t = p->table; /* absolute: /..., \\... or a drive, C:... */
+        const int absolute = t[0] == '/' || t[0] == '\\' ||
+                             (isalpha((unsigned char)t[0]) && t[1] == ':');
         const size_t n = strlen(p->table) + (resources ? strlen(resources) : 0) + 2;
         char *path = (char *)malloc(n), *text;
         int status;
