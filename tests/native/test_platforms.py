@@ -124,8 +124,10 @@ def linux64(cross, tmp_path_factory):
         pytest.skip("no system C compiler (cc) for the reference host")
     work = tmp_path_factory.mktemp("linux64")
     host = _host(work / "c_host", [cc], "-ldl")
+    # Run: the plant and the controller (PORTS); the delay and the road player are built
+    # for every platform and checked as files by the tests over ``cross``.
     return {name: _run([], host, folder / "binaries" / "linux64" / f"{name}.so", folder, work)
-            for name, folder in cross.items()}
+            for name, folder in cross.items() if name in PORTS}
 
 
 def _assert_close(out: np.ndarray, reference: np.ndarray, name: str, platform: str) -> None:
