@@ -47,11 +47,12 @@ def test_every_command_that_runs_fmus_takes_the_option(command, capsys):
 
 
 def test_the_default_is_native_where_it_was_built(both_dir):
-    names = (PLANT, CONTROLLER, "RoadPlayer")
+    names = (PLANT, CONTROLLER, "RoadPlayer", "BaselineController")
     default = common.fmu_paths(both_dir, both_dir, names)
     assert default[PLANT] == both_dir / "native" / f"{PLANT}.fmu"
     assert default[CONTROLLER] == both_dir / "native" / f"{CONTROLLER}.fmu"
-    assert default["RoadPlayer"] == both_dir / "RoadPlayer.fmu"
+    assert default["RoadPlayer"] == both_dir / "native" / "RoadPlayer.fmu"
+    assert default["BaselineController"] == both_dir / "BaselineController.fmu"
     python = common.fmu_paths(both_dir, both_dir, names, "python")
     assert python == {n: both_dir / f"{n}.fmu" for n in names}
 
@@ -77,8 +78,9 @@ def test_no_compiler_builds_python_by_default_and_refuses_native(tmp_path, monke
 
 
 def test_native_asked_of_fmus_that_have_none_is_refused(tmp_path):
-    with pytest.raises(ConfigurationError, match="none of RoadPlayer has a native flavour"):
-        common.fmu_paths(None, tmp_path, ("RoadPlayer",), "native")
+    with pytest.raises(ConfigurationError,
+                       match="none of BaselineController has a native flavour"):
+        common.fmu_paths(None, tmp_path, ("BaselineController",), "native")
 
 
 def test_a_baseline_runs_on_the_native_plant(tmp_path, both_dir):
