@@ -14,7 +14,8 @@ from support.hosts import CONTROLLER_SET, PLANT_SET, experiment, master
 @pytest.fixture(scope="session")
 def exported_ssp(flavour, flavour_fmus, tmp_path_factory):
     """The SSP of the host experiment with PLANT_SET and CONTROLLER_SET, holding the plant
-    and controller of ``flavour`` (and the Python road player and delay)."""
+    and controller of ``flavour`` (with the native flavour also the native road player and
+    delay: every FMU of ``cosim.build.native.NATIVE_MODELS``)."""
     from cosim.interop.ssp import export_ssp, loop_spec
 
     path = tmp_path_factory.mktemp(f"ssp_{flavour}") / "loop.ssp"

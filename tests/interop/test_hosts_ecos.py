@@ -5,8 +5,8 @@ exactly as the project's master does: measured here, the closed loop (1 s, h = 1
 bump, tau = 40 ms, x1(0) = 0.05 m, Gamma = 60 -- the last two from the SSP's parameter
 set) equals the project master's result bit for bit. Needs Debian's ``libtbb12``.
 
-Each test runs with both flavours of the plant and the controller (``flavour``). Measured: the
-SSP with the native ones (and the Python road player and delay) equals the project master
+Each test runs with both flavours of the FMUs (``flavour``). Measured: the SSP with the
+native plant and controller (then beside the Python road player and delay) equals the master
 with the same FMUs bit for bit as well, and the Python flavour's master bit for bit here
 (asserted: NATIVE_VS_PYTHON of each signal's peak, the back-to-back tolerance).
 """

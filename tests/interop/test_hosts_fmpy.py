@@ -13,7 +13,8 @@ relative 2.1e-16 of the Python core (the C evaluates the paper's expressions in 
 order; the closed-loop back-to-back tests see about 1e-15 of the peak) and equals the native
 master's command bit for bit; the native plant from the road file is within 2e-15 of the
 master, as the Python one; the native master's loop equals the Python one bit for bit here.
-The road player and the delay FMU exist only as Python FMUs (their tests run once).
+The road player's and the delay's own tests here run once, on the Python FMUs; their native
+twins are tested in tests/native/test_native_road.py and test_native_delay.py.
 """
 
 from __future__ import annotations
@@ -97,7 +98,7 @@ def test_plant_driven_by_a_road_file_equals_the_master(flavour_fmus, loop):
         assert rel_error(result[name], loop.signals[name]) < 1e-12, name
 
 
-@python_only  # the road player exists as a Python FMU only
+@python_only  # the native road player: tests/native/test_native_road.py
 def test_road_player_reproduces_the_masters_road(fmus, loop):
     result = simulate_fmu(str(fmus["RoadPlayer"]), stop_time=STOP, output_interval=STEP)
     np.testing.assert_array_equal(result["road_height"], BumpRoad().height(loop.time))
