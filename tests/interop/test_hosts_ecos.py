@@ -5,8 +5,8 @@ exactly as the project's master does: measured here, the closed loop (1 s, h = 1
 bump, tau = 40 ms, x1(0) = 0.05 m, Gamma = 60 -- the last two from the SSP's parameter
 set) equals the project master's result bit for bit. Needs Debian's ``libtbb12``.
 
-Each test runs with both flavours of the plant and the controller (``flavour``). Measured: the
-SSP with the native ones (and the Python road player and delay) equals the project master
+Each test runs with both flavours of the FMUs (``flavour``). Measured: the SSP with the
+native plant and controller (then beside the Python road player and delay) equals the master
 with the same FMUs bit for bit as well, and the Python flavour's master bit for bit here
 (asserted: NATIVE_VS_PYTHON of each signal's peak, the back-to-back tolerance).
 """
@@ -77,7 +77,7 @@ def test_ecos_bundled_programs_can_be_made_executable():
 def test_ecos_in_a_fresh_process_outside_the_repository(flavour, exported_ssp, master_result,
                                                         tmp_path):
     """The FMUs' bundled modules, not the repository's, run in a fresh interpreter; with the
-    native plant and controller, only the road player's and the delay's slaves are Python."""
+    native FMUs, no slave is Python."""
     why = ecos_usable()
     if why:
         pytest.skip(why)
@@ -95,8 +95,9 @@ def test_ecos_in_a_fresh_process_outside_the_repository(flavour, exported_ssp, m
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     # Each FMU's slave under the name unique to its build (cosim.build.isolation).
-    python_slaves = ["road_player_slave", "input_delay_slave"]
-    native_slaves = ["quarter_car_plant_slave", "suspension_controller_slave"]
+    python_slaves: list[str] = []
+    native_slaves = ["quarter_car_plant_slave", "suspension_controller_slave",
+                     "input_delay_slave", "road_player_slave"]
     if flavour == "python":
         python_slaves, native_slaves = python_slaves + native_slaves, []
     for stem in python_slaves:
