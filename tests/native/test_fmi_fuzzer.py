@@ -34,7 +34,8 @@ MODELS = ["QuarterCarPlant", "SuspensionController"]
 # benchmarks/fmi_fuzz.py explores new ones.
 _FAST = settings(max_examples=60, stateful_step_count=40, deadline=None, derandomize=True,
                  suppress_health_check=list(HealthCheck))
-_PAIRED = settings(max_examples=15, stateful_step_count=25, deadline=None,
+# Python instances are slow to make: 30 sequences of <= 30 calls per FMU (about 15 s).
+_PAIRED = settings(max_examples=30, stateful_step_count=30, deadline=None, derandomize=True,
                    suppress_health_check=list(HealthCheck))
 
 
@@ -71,8 +72,7 @@ def test_native_fmu_survives_random_call_sequences(native_fmus, name):
 def test_python_flavour_gives_the_native_status(fmus, native_fmus, name):
     machine = make_machine(native_fmus[name], fmus[name])
     run_state_machine_as_test(machine, settings=_PAIRED)
-    compared = sum(n for (f, _), n in machine.found.items() if f != "python retired")
-    assert compared > 100, machine.found
+    assert machine.found[("compared", "same")] > 50, machine.found
 
 
 def test_a_nan_step_is_refused_not_fatal(native_fmus):

@@ -56,20 +56,35 @@ ALLOWED_IN = {
 }
 
 #: Where the Python flavour legitimately answers otherwise than the native one
-#: (docs/native-fmus.md, "Statuses"): (function, native status) -> the Python statuses
-#: accepted, and why. After such a difference the Python instance is no longer compared
+#: (docs/native-fmus.md, "Statuses", measured call by call in every state):
+#: (function or "*", native status, Python status, condition, why). The condition is one
+#: of the tags :meth:`FmiFuzzer.call` computes for the call ("any", "phase": the standard
+#: forbids the call in this state, "stepFailed", "huge parameter") or is given ("fixed
+#: parameter", "non-finite start"). A "known finding" is a fault of the Python flavour. Any
+#: other difference fails. After a difference the Python instance is no longer compared
 #: (Fatal leaves it unusable; an unchecked call leaves it in another state).
-PYTHON_DIFFERENCES = {
-    ("exitInitializationMode", ERROR): ({FATAL}, "pythonfmu has no fmi2Error"),
-    ("doStep", ERROR): ({FATAL}, "pythonfmu has no fmi2Error"),
-    ("get", ERROR): ({FATAL, OK}, "Fatal for a bad Real reference; phases not checked"),
-    ("set", ERROR): ({FATAL, OK}, "Fatal for a bad Real reference; phases not checked"),
-    ("terminate", ERROR): ({OK}, "terminate twice logs an Error and returns OK"),
-    ("setupExperiment", ERROR): ({OK, FATAL}, "the phase is not checked"),
-    ("enterInitializationMode", ERROR): ({OK, FATAL}, "the phase is not checked"),
-    ("exitInitializationMode", OK): ({FATAL}, "only after an unchecked earlier call"),
-    ("state", ERROR): ({OK, ERROR, FATAL}, "its JSON state is not checked"),
-}
+PYTHON_DIFFERENCES = (
+    ("*", ERROR, FATAL, "any", "pythonfmu has no fmi2Error: each refusal is fmi2Fatal"),
+    ("*", ERROR, OK, "phase", "the Python flavour checks the phase only in doStep: other "
+     "calls out of sequence succeed (terminate twice logs an Error)"),
+    ("set", ERROR, OK, "fixed parameter", "fixed parameters can be set after "
+     "initialization"),
+    ("doStep", ERROR, DISCARD, "stepFailed", "no stepFailed phase: a doStep after a "
+     "discarded one discards the same non-finite input again"),
+    ("setupExperiment", ERROR, OK, "non-finite start", "known finding: the Python flavour "
+     "accepts a start time of NaN or inf"),
+    ("doStep", DISCARD, OK, "huge parameter", "known finding: the plant started at "
+     "x1_0 = 1e300 steps to non-finite values with fmi2OK, where the native one discards"),
+)
+
+
+def python_difference(function, native, python, tags) -> str | None:
+    """Why the Python status ``python`` may stand beside the native ``native``, or None."""
+    for f, n, p, condition, why in PYTHON_DIFFERENCES:
+        if f in ("*", function) and (n, p) == (native, python) and condition in tags:
+            return why
+    return None
+
 
 H = 1e-3
 HUGE = 1e300
@@ -114,6 +129,7 @@ class FmiFuzzer(RuleBasedStateMachine):
 
     def __init__(self):
         super().__init__()
+        self.found[("sequence", "started")] += 1
         self.slaves = {}
         self.compare = self.python is not None
         self.states = []  # (native state handle, python handle or None, model snapshot)
@@ -147,7 +163,7 @@ class FmiFuzzer(RuleBasedStateMachine):
                    if self.native.variables[vr].causality == "parameter")
 
     # -- calling both flavours and checking ----------------------------------------------
-    def call(self, function, allowed, method, *args):
+    def call(self, function, allowed, method, *args, tags=()):
         """``method(*args)`` on each live instance; the native status (checked)."""
         native = self.slaves["native"].status(method, *args)
         self.found[(function, NAMES[native])] += 1
@@ -156,9 +172,14 @@ class FmiFuzzer(RuleBasedStateMachine):
             f"{sorted(NAMES[s] for s in allowed)}; log: {self.slaves['native'].messages[-3:]}")
         if self.compare:
             py = self.slaves["python"].status(method, *args)
+            self.found[("compared", "same" if py == native else "documented difference")] += 1
             if py != native:
-                accepted, why = PYTHON_DIFFERENCES.get((function, native), (set(), ""))
-                assert py in accepted, (
+                tags = {"any", *tags}
+                tags |= {"phase"} if self.state not in ALLOWED_IN[function] else set()
+                tags |= {"stepFailed"} if self.state == FAILED else set()
+                tags |= {"huge parameter"} if self._huge_parameter() else set()
+                why = python_difference(function, native, py, tags)
+                assert why is not None, (
                     f"{method}{args!r} in state {self.state}: native {NAMES[native]}, Python "
                     f"{NAMES[py]}; no documented difference allows it")
                 self._retire_python(why)
@@ -178,7 +199,8 @@ class FmiFuzzer(RuleBasedStateMachine):
     def setup_experiment(self, start):
         ok = math.isfinite(start)
         if self.call("setupExperiment", expected("setupExperiment", self.state, ok),
-                     "setupExperiment", None, start) == OK:
+                     "setupExperiment", None, start,
+                     tags=() if ok else {"non-finite start"}) == OK:
             self.t = start
 
     @precondition(alive)
@@ -289,8 +311,9 @@ class FmiFuzzer(RuleBasedStateMachine):
               and not (var.causality == "parameter" and self.state == STEP))
         value = {"Real": real, "Integer": int(data) - 100, "Boolean": bool(data % 2),
                  "String": text}[kind]
-        if self.call("set", expected("set", self.state, ok), f"set{kind}", [vr],
-                     [value]) == OK and kind == "Real":
+        fixed = var is not None and var.causality == "parameter" and self.state == STEP
+        if self.call("set", expected("set", self.state, ok), f"set{kind}", [vr], [value],
+                     tags={"fixed parameter"} if fixed else ()) == OK and kind == "Real":
             self.reals[vr] = real
 
     @precondition(lambda self: self.state in (INIT, STEP))
