@@ -11,7 +11,8 @@ legal call with good ones must succeed (``fmi2Discard`` only from a doStep). A r
 leaves the instance where it was, which the following calls check.
 
 :func:`make_machine` drives one native FMU; with ``python_path`` it drives the pythonfmu
-FMU too, with the same calls, and compares the statuses (:data:`PYTHON_DIFFERENCES`).
+FMU too, with the same calls, and compares the statuses
+(:data:`support.fmi_flavours.PYTHON_DIFFERENCES`).
 ``benchmarks/fmi_fuzz.py`` runs the same machine many times.
 """
 
@@ -30,9 +31,11 @@ from hypothesis.stateful import (
     rule,
 )
 
+from support.fmi_flavours import DISCARD, ERROR, FATAL, OK, WARNING, python_difference
 from support.native_fmi import NativeSlave
 
-OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
+__all__ = ["DISCARD", "ERROR", "FATAL", "OK", "WARNING", "FmiFuzzer", "expected",
+           "make_machine"]
 NAMES = ("OK", "Warning", "Discard", "Error", "Fatal")
 
 # The standard's states (and "freed": no instance).
@@ -55,38 +58,8 @@ ALLOWED_IN = {
     "state": _ALL,
 }
 
-#: Where the Python flavour legitimately answers otherwise than the native one
-#: (docs/native-fmus.md, "Statuses", measured call by call in every state):
-#: (function or "*", native status, Python status, condition, why). The condition is one
-#: of the tags :meth:`FmiFuzzer.call` computes for the call ("any", "phase": the standard
-#: forbids the call in this state, "stepFailed", "huge parameter") or is given ("fixed
-#: parameter", "non-finite start"). A "known finding" is a fault of the Python flavour. Any
-#: other difference fails. After a difference the Python instance is no longer compared
-#: (Fatal leaves it unusable; an unchecked call leaves it in another state).
-PYTHON_DIFFERENCES = (
-    ("*", ERROR, FATAL, "any", "pythonfmu has no fmi2Error: each refusal is fmi2Fatal"),
-    ("*", ERROR, OK, "phase", "the Python flavour checks the phase only in doStep: other "
-     "calls out of sequence succeed (terminate twice logs an Error)"),
-    ("set", ERROR, OK, "fixed parameter", "fixed parameters can be set after "
-     "initialization"),
-    ("doStep", ERROR, DISCARD, "stepFailed", "no stepFailed phase: a doStep after a "
-     "discarded one discards the same non-finite input again"),
-    ("setupExperiment", ERROR, OK, "non-finite start", "known finding: the Python flavour "
-     "accepts a start time of NaN or inf"),
-    ("doStep", DISCARD, OK, "huge parameter", "known finding: the plant started at "
-     "x1_0 = 1e300 steps to non-finite values with fmi2OK, where the native one discards"),
-)
-
-
-def python_difference(function, native, python, tags) -> str | None:
-    """Why the Python status ``python`` may stand beside the native ``native``, or None."""
-    for f, n, p, condition, why in PYTHON_DIFFERENCES:
-        if f in ("*", function) and (n, p) == (native, python) and condition in tags:
-            return why
-    return None
-
-
 H = 1e-3
+FRESH_STEPS = 5
 HUGE = 1e300
 KNOWN_NONFINITE = "non-finite output after a parameter of 1e300 (known finding)"
 _SPECIAL = [math.nan, math.inf, -math.inf, HUGE, -HUGE, 0.0, -1.0, 1e-3, 0.5]
@@ -118,6 +91,27 @@ class Model:
         self.fixed_step = not md.coSimulation.canHandleVariableCommunicationStepSize
         self.real_inputs = [v.valueReference for v in md.modelVariables
                             if v.type == "Real" and v.causality == "input"]
+        self.outputs = [v.valueReference for v in md.modelVariables
+                        if v.type == "Real" and v.causality == "output"]
+        self._fresh = None
+
+    def fresh_run(self, slave=None) -> list[list[float]]:
+        """The outputs of FRESH_STEPS steps from the start values: of a new instance (the
+        reference, computed once) or of ``slave`` (already reset)."""
+        if slave is None:
+            if self._fresh is None:
+                slave = NativeSlave(self.path, "reference")
+                try:
+                    self._fresh = self.fresh_run(slave)
+                finally:
+                    slave.free()
+            return self._fresh
+        assert slave.start() == OK, slave.errors()
+        rows = []
+        for k in range(FRESH_STEPS):
+            assert slave.status("doStep", k * H, H) == OK, slave.errors()
+            rows.append(slave.fmu.getReal(self.outputs))
+        return rows
 
 
 class FmiFuzzer(RuleBasedStateMachine):
@@ -273,7 +267,7 @@ class FmiFuzzer(RuleBasedStateMachine):
     @precondition(alive)
     @rule()
     def free(self):
-        self.teardown()
+        self._free_all()
         self.slaves, self.state, self.compare, self.states = {}, FREED, False, []
 
     @precondition(lambda self: self.state == FREED)
@@ -401,6 +395,16 @@ class FmiFuzzer(RuleBasedStateMachine):
                    if self.native.variables[vr].causality == "parameter")
 
     def teardown(self):
+        """Checklist item 8 after any sequence: a reset gives a fresh instance's run."""
+        try:
+            if "native" in self.slaves:
+                slave = self.slaves["native"]
+                assert slave.status("reset") == OK, slave.messages[-3:]
+                assert self.native.fresh_run(slave) == self.native.fresh_run()
+        finally:
+            self._free_all()
+
+    def _free_all(self):
         for handles, _ in self.states:
             for k, h in handles.items():
                 if k in self.slaves:
