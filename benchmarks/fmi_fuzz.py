@@ -10,8 +10,10 @@ It prints, per FMU, the number of sequences and calls run, the rate, every (call
 outcome counted, the known findings met, and the first failing sequence (shrunk) if one was
 found. The exit status is 1 when a sequence failed.
 
-Run: ``python benchmarks/fmi_fuzz.py --sequences 100000`` (the long run);
-``--sequences 2000`` takes about a minute.
+Run: ``python benchmarks/fmi_fuzz.py --sequences 100000`` (the long run, about 2.5 h per FMU
+here); ``--sequences 2000`` took 230 s (plant) and 208 s (controller) on a loaded 2-core
+machine. Hypothesis counts its examples its own way: the sequences started (printed) can
+exceed N (2479 and 2504 for 2000).
 """
 
 from __future__ import annotations
