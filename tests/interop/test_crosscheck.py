@@ -17,6 +17,7 @@ from fmpy.cross_check import validate_result
 from fmpy.cross_check.validate_vendor_repo import read_csv, validate_test_fmu
 from fmpy.util import read_ref_opt_file
 
+from cosim.build.native import NATIVE_MODELS
 from cosim.interop import crosscheck
 from cosim.interop.host_support import needs_execution_tool
 
@@ -34,8 +35,7 @@ def test_files_follow_the_cross_check_rules(flavour, artefacts, tmp_path):
     assert set(artefacts) == {"QuarterCarPlant", "SuspensionController", "RoadPlayer",
                               "InputDelay", "BaselineController"}
     native = {m for m, d in artefacts.items() if not needs_execution_tool(d / f"{m}.fmu")}
-    assert native == ({"QuarterCarPlant", "SuspensionController"} if flavour == "native"
-                      else set())
+    assert native == (set(NATIVE_MODELS) if flavour == "native" else set())
     for model, folder in artefacts.items():
         # fmpy's vendor-repository validator reads FMI version/type/platform from the path
         vendor = tmp_path / "fmus" / "2.0" / "cs" / "linux64" / "ft-suspension-cosim" / "0.1.0"
