@@ -316,6 +316,22 @@ def stage_sources(name: str, folder: Path, fmi: int = 2,
     return sorted(n for n in files if n.endswith(".c")), guid
 
 
+def binaries_and_sources(name: str, sources: Path, c_names: list[str], platforms: dict,
+                         table: dict, tmp: Path, extra_flags) -> dict[str, bytes]:
+    """The archive entries ``binaries/<platform>/<name><suffix>`` (each compiled from
+    ``sources`` with its compiler in ``platforms``; the suffix from ``table``, FMI 2.0's or
+    3.0's) and ``sources/<file>``, shared by the FMI 2.0 and FMI 3.0 builds."""
+    entries = {}
+    for platform_name, cc in platforms.items():
+        binary = tmp / platform_name / f"{name}{table[platform_name][1]}"
+        binary.parent.mkdir()
+        compile_binary(sources, c_names, binary, extra_flags, cc)
+        entries[f"binaries/{platform_name}/{binary.name}"] = binary.read_bytes()
+    for path in sorted(sources.iterdir()):
+        entries[f"sources/{path.name}"] = path.read_bytes()
+    return entries
+
+
 def compile_binary(sources_dir: Path, c_names: list[str], out: Path,
                    extra_flags: tuple[str, ...] = (), compiler: list[str] | None = None) -> None:
     """Compile the C files of ``sources_dir`` into the shared library ``out`` (libc and
@@ -359,13 +375,8 @@ def build_native_fmu(name: str, out_dir: str | Path = "build/fmus/native",
         c_names, guid = stage_sources(name, sources)
         entries = {"modelDescription.xml": base_model_description(
             cls, name, guid, c_names, source.capabilities)}
-        for folder, cc in platforms.items():
-            binary = Path(tmp) / folder / f"{name}{FMI2_PLATFORMS[folder][1]}"
-            binary.parent.mkdir()
-            compile_binary(sources, c_names, binary, extra_flags, cc)
-            entries[f"binaries/{folder}/{binary.name}"] = binary.read_bytes()
-        for path in sorted(sources.iterdir()):
-            entries[f"sources/{path.name}"] = path.read_bytes()
+        entries.update(binaries_and_sources(name, sources, c_names, platforms, FMI2_PLATFORMS,
+                                            Path(tmp), extra_flags))
         fmu = out_dir / f"{name}.fmu"
         write_archive(fmu, entries)
     complete_model_description(fmu, cls.VARIABLES, source)

@@ -33,7 +33,7 @@ from cosim.build.model_description import UNIT_BASE_EXPONENTS, xml_value
 from cosim.build.native import (
     GENERATION_TOOL,
     NATIVE_MODELS,
-    compile_binary,
+    binaries_and_sources,
     native_supported,
     slave_class,
     stage_sources,
@@ -245,13 +245,8 @@ def build_native3_fmu(name: str, out_dir: str | Path = "build/fmus/native-fmi3",
         (sources / "buildDescription.xml").write_bytes(build_description(name, c_names))
         entries = {"modelDescription.xml": model_description3(
             cls, name, guid, variables3, source.capabilities, source.default_experiment)}
-        for platform, cc in platforms.items():
-            binary = Path(tmp) / platform / f"{name}{FMI3_PLATFORMS[platform][1]}"
-            binary.parent.mkdir()
-            compile_binary(sources, c_names, binary, extra_flags, cc)
-            entries[f"binaries/{platform}/{binary.name}"] = binary.read_bytes()
-        for path in sorted(sources.iterdir()):
-            entries[f"sources/{path.name}"] = path.read_bytes()
+        entries.update(binaries_and_sources(name, sources, c_names, platforms, FMI3_PLATFORMS,
+                                            Path(tmp), extra_flags))
         fmu = out_dir / f"{name}.fmu"
         write_archive(fmu, entries)
     logger.info("built native FMI 3.0 %s", fmu)
