@@ -134,6 +134,9 @@ def settings_from(args) -> tuple[list[str], MarginSettings | VehicleMarginSettin
     controllers = list(dict.fromkeys(args.controller or MARGIN_CONTROLLERS))
     given = tuple(sorted(parse_settings(args.set).items()))
     release, problems = _release(args)
+    if args.vehicle == "full" and args.fmi != "2":
+        problems.append(f"--fmi {args.fmi}: the vehicle plant has no FMI 3.0 variant; "
+                        f"--vehicle full runs FMI 2.0 FMUs.")
     kind = MarginSettings if args.vehicle == "quarter" else VehicleMarginSettings
     settings = kind(
         grid=_grid(args.grid), tolerance=args.tolerance, max_rounds=args.max_rounds,
@@ -155,7 +158,7 @@ def cmd_delay_margin(args) -> int:
                 **(fmu_paths(args.fmu_dir, out, names, args.fmus) if names else {})}
     else:
         names = tuple(dict.fromkeys(n for c in controllers for n in point_fmus(c)))
-        fmus = fmu_paths(args.fmu_dir, out, names, args.fmus)
+        fmus = fmu_paths(args.fmu_dir, out, names, args.fmus, args.fmi)
     done = []
 
     def on_done(result):

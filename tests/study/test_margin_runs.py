@@ -15,25 +15,40 @@ from cosim.study.margin_runs import MarginSettings
 pytestmark = pytest.mark.integration
 
 
-def test_the_paper_controller_margin_lies_between_the_independent_rates(native_fmus, tmp_path,
-                                                                         capsys):
-    prebuilt = tmp_path / "prebuilt"
-    (prebuilt / "native").mkdir(parents=True)
+def _margin_run(fmus, tmp_path, fmi: str) -> dict:
+    """``cosim delay-margin`` of ft at 47.5 and 50 ms through the native FMUs of FMI ``fmi``."""
+    prebuilt = tmp_path / f"prebuilt{fmi}"
+    folder = prebuilt / ("native" if fmi == "2" else "native-fmi3")
+    folder.mkdir(parents=True)
     for name in ("QuarterCarPlant", "SuspensionController"):
-        shutil.copy(native_fmus[name], prebuilt / "native")
-    out = tmp_path / "margin"
+        shutil.copy(fmus[name], folder)
+    out = tmp_path / f"margin{fmi}"
     status = main(["delay-margin", "--controller", "ft", "--grid", "0.0475,0.05",
                    "--tolerance", "0.01", "--fmu-dir", str(prebuilt), "--fmus", "native",
-                   "--workers", "1", "--out", str(out)])
+                   "--fmi", fmi, "--workers", "1", "--out", str(out)])
     assert status == 0
-    content = json.loads((out / "delay_margin.json").read_text())
-    ft = content["margins"]["ft"]
+    lines = (out / "delay_margin.csv").read_text().splitlines()
+    assert lines[0].startswith("controller,delay_ms,decay_rate") and len(lines) == 3
+    return json.loads((out / "delay_margin.json").read_text())["margins"]["ft"]
+
+
+def test_the_paper_controller_margin_lies_between_the_independent_rates(native_fmus, tmp_path,
+                                                                         capsys):
+    ft = _margin_run(native_fmus, tmp_path, "2")
     rates = {d: r for d, r, _ in ft["grid_rates"]}
     assert rates[47.5] < 0 < rates[50.0]  # the signs of the independent implementation
     assert 47.5 < ft["margin_ms"] < 50.0 and ft["bracket_ms"] == [47.5, 50.0]
     assert "ft: delay margin" in capsys.readouterr().out
-    lines = (out / "delay_margin.csv").read_text().splitlines()
-    assert lines[0].startswith("controller,delay_ms,decay_rate") and len(lines) == 3
+
+
+def test_the_fmi3_variants_give_the_fmi2_margin(native_fmus, native3_fmus, tmp_path):
+    """``--fmi 3`` runs the FMI 3.0 FMUs (their files are the only ones in the FMI 3.0
+    folder, so a run of the FMI 2.0 ones would fail); the same C core behind both wrappers
+    gives the same rates, to round-off."""
+    ft2, ft3 = _margin_run(native_fmus, tmp_path, "2"), _margin_run(native3_fmus, tmp_path, "3")
+    for (d2, r2, _), (d3, r3, _) in zip(ft2["grid_rates"], ft3["grid_rates"], strict=True):
+        assert d2 == d3 and r3 == pytest.approx(r2, rel=1e-12, abs=1e-15)
+    assert ft3["margin_ms"] == pytest.approx(ft2["margin_ms"], rel=1e-12)
 
 
 def test_settings_that_cannot_give_a_margin_are_refused_before_any_fmu(tmp_path, capsys):
