@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 
 import pytest
-from support.fmus import build_test_fmu
+from support.fmus import build_test_fmu, native_test_flags
 
 from cosim.build import build_all
 from cosim.build.native import build_native_all, native_supported
@@ -34,7 +34,8 @@ def native_fmus(tmp_path_factory):
     why = native_supported()
     if why:
         pytest.skip(f"native FMUs cannot be built here: {why}")
-    return build_native_all(tmp_path_factory.mktemp("native_fmus"))
+    return build_native_all(tmp_path_factory.mktemp("native_fmus"),
+                            extra_flags=native_test_flags())
 
 
 @pytest.fixture(scope="session")
@@ -54,7 +55,8 @@ def native3_fmus(tmp_path_factory):
     why = native_supported()
     if why:
         pytest.skip(f"native FMUs cannot be built here: {why}")
-    return build_native3_all(tmp_path_factory.mktemp("native_fmi3"))
+    return build_native3_all(tmp_path_factory.mktemp("native_fmi3"),
+                             extra_flags=native_test_flags())
 
 
 @pytest.fixture(scope="session", params=FLAVOURS)

@@ -15,14 +15,13 @@ see faults: a heap overflow and a signed overflow in a tiny library give reports
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from support import ctl_core
 from support.paths import REPO
+from support.sanitizers import environment, reports, sanitizer_runtimes
 
 pytestmark = pytest.mark.slow
 TESTS = ("tests/native/test_controller_core_b2b.py",
@@ -30,35 +29,9 @@ TESTS = ("tests/native/test_controller_core_b2b.py",
 
 
 @pytest.fixture(scope="module")
-def sanitizer(tmp_path_factory):
+def sanitizer():
     """(compiler, LD_PRELOAD value) or a skip with the reason."""
-    compiler = ctl_core.find_compiler()
-    if compiler is None:
-        pytest.skip("no C compiler (cc, gcc, clang or $CC) to build the sanitized core")
-    runtimes = []
-    for name in ("libasan.so", "libubsan.so"):
-        found = subprocess.run([compiler, f"-print-file-name={name}"], check=False,
-                               capture_output=True, text=True).stdout.strip()
-        if not Path(found).is_file():
-            pytest.skip(f"{compiler} does not know where its {name} is (-print-file-name)")
-        runtimes.append(found)
-    return compiler, " ".join(runtimes)
-
-
-REPORTS = ("ERROR: AddressSanitizer", "ERROR: LeakSanitizer", "runtime error:")
-
-
-def environment(preload: str, leaks: bool = False, **extra) -> dict:
-    env = dict(os.environ, **extra)
-    env["ASAN_OPTIONS"] = f"detect_leaks={int(leaks)}"
-    env["UBSAN_OPTIONS"] = "print_stacktrace=1"
-    if preload:
-        env["LD_PRELOAD"] = preload
-    return env
-
-
-def reports(text: str) -> list[str]:
-    return [line for line in text.splitlines() if any(r in line for r in REPORTS)]
+    return sanitizer_runtimes()
 
 
 def test_the_back_to_back_tests_pass_clean_against_the_sanitized_core(sanitizer, tmp_path):

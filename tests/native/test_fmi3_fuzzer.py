@@ -26,6 +26,7 @@ from support.fmi3_fuzzer import (
     expected,
     make_machine3,
 )
+from support.fmus import native_test_flags
 from support.native_fmi3 import NativeSlave3
 
 from cosim.build import native
@@ -47,7 +48,8 @@ def fmi3_fmus(tmp_path_factory):
     if why:
         pytest.skip(f"native FMUs cannot be built here: {why}")
     out = tmp_path_factory.mktemp("fuzz_fmi3")
-    return {name: build_native3_fmu(name, out) for name in MODELS}
+    return {name: build_native3_fmu(name, out, extra_flags=native_test_flags())
+            for name in MODELS}
 
 
 def test_expected_statuses_follow_fmi3():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 
 from cosim.build import FmuSource, build_script
@@ -21,3 +22,10 @@ def build_test_fmu(module_name: str, class_name: str, packages: tuple[str, ...],
     source = FmuSource(class_name, module_name, packages)
     return build_script(path, getattr(module, class_name), source, out_dir,
                         embed_paths=embed_paths)
+
+
+def native_test_flags() -> tuple[str, ...]:
+    """Compiler flags added to every native FMU the tests build: ``$COSIM_TEST_NATIVE_FLAGS``
+    (space-separated), set only by the sanitized fuzzer run of
+    tests/native/test_fuzzers_in_a_fresh_process.py; empty otherwise."""
+    return tuple(os.environ.get("COSIM_TEST_NATIVE_FLAGS", "").split())
