@@ -52,13 +52,13 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
-from fmpy import read_model_description
 
 from cosim.build.fmus import build_fmu
 from cosim.build.model_description import UNIT_BASE_EXPONENTS, xml_value
 from cosim.engine.delay import coupling_steps_for
 from cosim.engine.lqr import refuse_weights
 from cosim.errors import ConfigurationError
+from cosim.interop.ssp_archive import pack_ssp, ssp_path
 from cosim.roads import BumpRoad, FlatRoad
 from fmu_common.delay_line import DelayConfigurationError, DelayLine
 from fmu_delay.compensation import compensated_delay
@@ -341,9 +341,7 @@ def export_ssp(path: str | Path, spec: LoopSpec, fmus: dict[str, Path] | None = 
     source into a temporary folder.
     """
 
-    path = Path(path)
-    if path.suffix != ".ssp":
-        raise ConfigurationError(f"The SSP file name must end in .ssp, got {str(path)!r}.")
+    path = ssp_path(path)
     fmus = dict(fmus or {})
     with tempfile.TemporaryDirectory(prefix="cosim_ssp_") as tmp:
         tmp = Path(tmp)
@@ -356,17 +354,7 @@ def export_ssp(path: str | Path, spec: LoopSpec, fmus: dict[str, Path] | None = 
             staged[comp] = dst
         if spec.road_table is not None:
             _add_to_fmu(staged["road"], f"resources/{ROAD_TABLE}", road_table_csv(*spec.road_table))
-        mds = {comp: read_model_description(str(p)) for comp, p in staged.items()}
-        sources = {comp: f"resources/{p.name}" for comp, p in staged.items()}
-        ssd = write_ssd(spec, mds, sources)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        part = path.with_suffix(".ssp.part")
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("SystemStructure.ssd", ssd)
-            for comp, p in staged.items():
-                zf.write(p, sources[comp])
-        part.replace(path)
-    return path
+        return pack_ssp(path, staged, lambda mds, sources: write_ssd(spec, mds, sources))
 
 
 # -- reading an exported SSP back (for importers that ignore the SSD's bindings) ------------

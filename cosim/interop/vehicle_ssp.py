@@ -46,7 +46,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from fmpy import read_model_description
 
 from cosim.engine.experiment import Experiment
 from cosim.errors import ConfigurationError
@@ -59,6 +58,7 @@ from cosim.interop.ssp import (
     road_table_csv,
     system_ssd,
 )
+from cosim.interop.ssp_archive import pack_ssp, ssp_path
 from cosim.roads.vehicle import CORNERS
 from fmu_road.road_profile import ROADS
 
@@ -190,9 +190,7 @@ def export_vehicle_ssp(path: str | Path, spec: VehicleLoopSpec,
     """Write the vehicle's SSP archive of ``spec`` to ``path`` and return it; ``fmus`` maps
     the model identifiers (``RoadPlayer``, the controller's, ``InputDelay``,
     ``VehicleRidePlant``) to built FMUs, each copied once per component."""
-    path = Path(path)
-    if path.suffix != ".ssp":
-        raise ConfigurationError(f"The SSP file name must end in .ssp, got {str(path)!r}.")
+    path = ssp_path(path)
     names = vehicle_components(spec)
     missing = sorted(set(names.values()) - set(fmus))
     if missing:
@@ -210,14 +208,5 @@ def export_vehicle_ssp(path: str | Path, spec: VehicleLoopSpec,
                     zf.writestr(f"resources/{ROAD_TABLE}", tables[corner])
                     for c, table in tables.items():
                         zf.writestr(f"resources/{table_name(c)}", table)
-        mds = {comp: read_model_description(str(p)) for comp, p in staged.items()}
-        sources = {comp: f"resources/{p.name}" for comp, p in staged.items()}
-        ssd = write_vehicle_ssd(spec, mds, sources)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        part = path.with_suffix(".ssp.part")
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("SystemStructure.ssd", ssd)
-            for comp, p in staged.items():
-                zf.write(p, sources[comp])
-        part.replace(path)
-    return path
+        return pack_ssp(path, staged,
+                        lambda mds, sources: write_vehicle_ssd(spec, mds, sources))
