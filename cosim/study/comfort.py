@@ -37,11 +37,10 @@ from cosim.build.fmus import build_fmu
 from cosim.defaults import DELAY, Z_MAX
 from cosim.engine.point import POINT_FMUS, RunPoint
 from cosim.engine.results import json_ready
-from cosim.interrupts import Interrupted
 from cosim.study import figures
 from cosim.study.paired import ALPHA, PairedComparison, paired_comparison
 from cosim.study.report import REL_TOL, cell
-from cosim.study.runner import StudyRun, execute_all
+from cosim.study.runner import StudyRun, execute_keeping_done
 
 #: The controllers of the study, in the order of its tables ("ft-tuned" joins when given).
 CONTROLLERS = ("passive", "skyhook", "hybrid", "lqr", "lqr-nopredict", "ft")
@@ -268,15 +267,23 @@ def markdown(cells: list[Cell], found: list[dict], settings: ComfortSettings,
               "| class | speed (m/s) | controller | " +
               " | ".join(h for _, h in COLUMNS) + " | runs used | a_w vs passive, paired |",
               "|" + "---|" * (len(COLUMNS) + 5)]
+    return lines + table_rows(cells, COLUMNS) + [""]
+
+
+def table_rows(cells: list[Cell], columns, metric: str = COMFORT) -> list[str]:
+    """The rows of a report's table, one per cell: its condition and controller, the mean ±
+    spread of each of ``columns`` (``(metric, heading)``), the runs used, and ``metric``
+    against passive's in the same condition, paired (the quarter car's and the vehicle's)."""
     by = {(c.controller, c.road_class, c.speed): c for c in cells}
+    rows = []
     for c in cells:
         values = " | ".join(f"{cell(c.stats[k]['mean'])} ± {_spread(c.stats[k]['std'])}"
-                            for k, _ in COLUMNS)
-        paired = ("–" if c.controller == "passive" else
-                  compare_with_passive(c, by[("passive", c.road_class, c.speed)]).text())
-        lines.append(f"| {c.road_class} | {c.speed:g} | {c.controller} | {values} | "
-                     f"{c.usable}/{c.runs} | {paired} |")
-    return lines + [""]
+                            for k, _ in columns)
+        paired = ("–" if c.controller == "passive" else compare_with_passive(
+            c, by[("passive", c.road_class, c.speed)], metric).text())
+        rows.append(f"| {c.road_class} | {c.speed:g} | {c.controller} | {values} | "
+                    f"{c.usable}/{c.runs} | {paired} |")
+    return rows
 
 
 def _spread(std: float) -> str:
@@ -299,12 +306,8 @@ def run_comfort(out: str | Path = "comfort", settings: ComfortSettings | None = 
         folder = Path(fmu_dir) if fmu_dir else out / "fmus"
         fmus = {name: build_fmu(name, folder) for name in POINT_FMUS}
     runs = comfort_runs(settings)
-    try:
-        outcomes = execute_all(runs, fmus, settings.workers, progress, "comfort")
-    except Interrupted as exc:  # keep what was computed
-        out.mkdir(parents=True, exist_ok=True)
-        _write_runs(out / "runs.csv", [r for r in runs if r.key in exc.done], exc.done)
-        raise
+    outcomes = execute_keeping_done(runs, fmus, settings.workers, progress, "comfort", out,
+                                    _write_runs)
     cells = summarise(outcomes, settings)
     found = verdicts(cells, settings)
     elapsed = time.perf_counter() - started

@@ -8,6 +8,7 @@ interpreter per process, so separate processes keep runs independent).
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -89,6 +90,21 @@ def execute_all(runs: list[StudyRun], fmus: dict[str, Path], workers: int | None
     finally:
         bar.close()
     return {outcome.run.key: outcome for outcome in results}
+
+
+def execute_keeping_done(runs: list[StudyRun], fmus: dict[str, Path], workers: int | None,
+                         progress: bool, description: str, out: Path,
+                         write_runs: Callable[[Path, list[StudyRun], dict], None]
+                         ) -> dict[str, RunOutcome]:
+    """:func:`execute_all` for a study that writes ``OUT/runs.csv``: on Ctrl-C,
+    ``write_runs(OUT/runs.csv, the runs done, their outcomes)`` keeps what was computed
+    before :class:`cosim.interrupts.Interrupted` is raised on."""
+    try:
+        return execute_all(runs, fmus, workers, progress, description)
+    except Interrupted as exc:
+        out.mkdir(parents=True, exist_ok=True)
+        write_runs(out / "runs.csv", [r for r in runs if r.key in exc.done], exc.done)
+        raise
 
 
 def _interrupted(outcome: RunOutcome) -> bool:

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 import time
 from dataclasses import asdict
 from pathlib import Path
 
 from cosim.engine.results import json_ready
-from cosim.interrupts import Interrupted
-from cosim.study.comfort import RULE, Cell, compare_with_passive
-from cosim.study.report import cell
-from cosim.study.runner import StudyRun, execute_all
+from cosim.study.comfort import RULE, Cell, table_rows
+from cosim.study.runner import StudyRun, execute_keeping_done
 from cosim.study.vehicle_comfort import (
     COLUMNS,
     COMFORT,
@@ -45,12 +42,8 @@ def run_vehicle_comfort(out: str | Path, settings: VehicleComfortSettings, fmus:
     out = Path(out)
     started = time.perf_counter()
     runs = vehicle_comfort_runs(settings)
-    try:
-        outcomes = execute_all(runs, fmus, settings.workers, progress, "vehicle comfort")
-    except Interrupted as exc:  # keep what was computed
-        out.mkdir(parents=True, exist_ok=True)
-        _write_runs(out / "runs.csv", [r for r in runs if r.key in exc.done], exc.done)
-        raise
+    outcomes = execute_keeping_done(runs, fmus, settings.workers, progress, "vehicle comfort",
+                                    out, _write_runs)
     cells = summarise(outcomes, settings)
     found = verdicts(cells, settings)
     elapsed = time.perf_counter() - started
@@ -95,19 +88,8 @@ def markdown(cells: dict[str, list[Cell]], found: dict, settings: VehicleComfort
                   "| road | speed (m/s) | controller | " + " | ".join(h for _, h in columns)
                   + " | runs used | comfort vs passive, paired |",
                   "|" + "---|" * (len(columns) + 5)]
-        by = {(c.controller, c.road_class, c.speed): c for c in cells[model]}
-        for c in cells[model]:
-            values = " | ".join(f"{cell(c.stats[k]['mean'])} ± {_spread(c.stats[k]['std'])}"
-                                for k, _ in columns)
-            paired = ("–" if c.controller == "passive" else compare_with_passive(
-                c, by[("passive", c.road_class, c.speed)], COMFORT[model]).text())
-            lines.append(f"| {c.road_class} | {c.speed:g} | {c.controller} | {values} | "
-                         f"{c.usable}/{c.runs} | {paired} |")
+        lines += table_rows(cells[model], columns, COMFORT[model])
     return lines + [""]
-
-
-def _spread(std: float) -> str:
-    return "n/a" if not math.isfinite(std) else cell(std)
 
 
 def _parts(run: StudyRun) -> tuple[str, str]:
