@@ -4,25 +4,23 @@ side by side (:mod:`cosim.study.comfort`)."""
 from __future__ import annotations
 
 import dataclasses
-import sys
 
 from cosim.cli.comfort_vehicle import cmd_vehicle_comfort
 from cosim.cli.common import (
-    EXIT_INTERRUPTED,
-    EXIT_OK,
     add_quiet_option,
     add_study_options,
     check_writable,
+    comma_list,
     fmu_paths,
     non_negative_float,
     positive_float,
+    report_comfort,
     show_progress,
     subcommand_parser,
 )
 from cosim.engine.point import POINT_FMUS
-from cosim.errors import ConfigurationError, SettingsError
+from cosim.errors import SettingsError
 from cosim.interop.ssp import read_ssv
-from cosim.interrupts import Interrupted
 from cosim.study.comfort import ComfortSettings, comfort_runs, run_comfort
 
 HELP = "compare the controllers' comfort and road holding from rest on ISO 8608 roads"
@@ -43,14 +41,6 @@ EXAMPLES = """\
   cosim comfort --tuned examples/ft_tuned.ssv      the full study with tuned ft (189 runs)
   cosim comfort --classes C --speeds 20 --seeds 0,1 --stop-time 10 --out comfort_c
   cosim comfort --vehicle full --tuned examples/ft_tuned.ssv --out vehicle_comfort"""
-
-
-def _list(kind, text: str, what: str) -> tuple:
-    try:
-        return tuple(kind(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise ConfigurationError(f"{what}: {text!r} is not a comma-separated list of "
-                                 f"{kind.__name__} values.") from None
 
 
 def add_parser(subparsers):
@@ -90,7 +80,8 @@ def settings_from(args) -> ComfortSettings:
     """The study's settings from the options, every run checked before any FMU is built."""
     settings = ComfortSettings(
         classes=tuple(c.strip().upper() for c in args.classes.split(",") if c.strip()),
-        speeds=_list(float, args.speeds, "--speeds"), seeds=_list(int, args.seeds, "--seeds"),
+        speeds=comma_list(float, args.speeds, "--speeds"),
+        seeds=comma_list(int, args.seeds, "--seeds"),
         stop_time=args.stop_time, delay=args.delay, workers=args.workers,
         tuned=tuple(read_ssv(args.tuned).items()) if args.tuned else ())
     problems = [f"--{name}: give at least one value." for name in ("classes", "speeds", "seeds")
@@ -114,17 +105,8 @@ def cmd_comfort(args) -> int:
     settings = settings_from(args)
     out = check_writable(args.out)
     fmus = fmu_paths(args.fmu_dir, out, POINT_FMUS, args.fmus, args.fmi)
-    try:
-        summary = run_comfort(out, settings, progress=show_progress(args), fmus=fmus)
-    except Interrupted as exc:
-        print(f"cosim comfort: interrupted after {len(exc.done)} of "
-              f"{len(comfort_runs(settings))} runs; wrote {out / 'runs.csv'} (the runs done, "
-              f"no verdict)", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if args.quiet:
-        return EXIT_OK
-    for verdict in summary["verdicts"]:
-        print(verdict["statement"])
-    print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s; wrote {args.out}/report.md, "
-          f"summary.csv, runs.csv, comfort.json, figures/comfort_pareto.png")
-    return EXIT_OK
+    return report_comfort(
+        args, out, lambda: run_comfort(out, settings, progress=show_progress(args), fmus=fmus),
+        lambda: len(comfort_runs(settings)),
+        lambda summary: [v["statement"] for v in summary["verdicts"]],
+        "summary.csv, runs.csv, comfort.json, figures/comfort_pareto.png")

@@ -12,33 +12,23 @@ vehicle plant has no FMI 3.0 variant.
 from __future__ import annotations
 
 import dataclasses
-import sys
 from pathlib import Path
 
 from cosim.build.native import native_supported
 from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.common import (
-    EXIT_INTERRUPTED,
-    EXIT_OK,
     check_writable,
+    comma_list,
     fmu_paths,
+    report_comfort,
     show_progress,
 )
 from cosim.engine.point import POINT_FMUS
 from cosim.engine.vehicle_run import VEHICLE_FMU
 from cosim.errors import ConfigurationError, SettingsError
 from cosim.interop.ssp import read_ssv
-from cosim.interrupts import Interrupted
 from cosim.study.vehicle_comfort import VehicleComfortSettings, vehicle_comfort_runs
 from cosim.study.vehicle_report import run_vehicle_comfort
-
-
-def _list(kind, text: str, what: str) -> tuple:
-    try:
-        return tuple(kind(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise ConfigurationError(f"{what}: {text!r} is not a comma-separated list of "
-                                 f"{kind.__name__} values.") from None
 
 
 def vehicle_settings_from(args) -> VehicleComfortSettings:
@@ -48,7 +38,7 @@ def vehicle_settings_from(args) -> VehicleComfortSettings:
     values = {}
     for name, kind in (("speeds", float), ("seeds", int)):
         try:
-            values[name] = _list(kind, getattr(args, name), f"--{name}")
+            values[name] = comma_list(kind, getattr(args, name), f"--{name}")
         except ConfigurationError as exc:
             problems.append(str(exc))
             values[name] = ()
@@ -102,18 +92,9 @@ def cmd_vehicle_comfort(args) -> int:
     out = check_writable(args.out)
     fmus = dict(fmu_paths(args.fmu_dir, out, POINT_FMUS, args.fmus, args.fmi))
     fmus[VEHICLE_FMU] = vehicle_fmu(args.fmu_dir, out, args.fmus)
-    try:
-        summary = run_vehicle_comfort(out, settings, fmus, progress=show_progress(args))
-    except Interrupted as exc:
-        print(f"cosim comfort: interrupted after {len(exc.done)} of "
-              f"{len(vehicle_comfort_runs(settings))} runs; wrote {out / 'runs.csv'} (the runs "
-              f"done, no verdict)", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if args.quiet:
-        return EXIT_OK
-    print(summary["ranking"]["statement"])
-    for verdict in summary["verdicts"]:
-        print(verdict["statement"])
-    print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s; wrote {args.out}/report.md, "
-          f"summary.csv, runs.csv, comfort.json")
-    return EXIT_OK
+    return report_comfort(
+        args, out, lambda: run_vehicle_comfort(out, settings, fmus, progress=show_progress(args)),
+        lambda: len(vehicle_comfort_runs(settings)),
+        lambda summary: [summary["ranking"]["statement"],
+                         *(v["statement"] for v in summary["verdicts"])],
+        "summary.csv, runs.csv, comfort.json")

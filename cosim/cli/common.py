@@ -18,7 +18,7 @@ from cosim.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE  
 from cosim.engine.experiment import PAST_END_CHOICES, Experiment
 from cosim.engine.outputs import FILE_NAMES
 from cosim.errors import ConfigurationError
-from cosim.interrupts import start_thread
+from cosim.interrupts import Interrupted, start_thread
 from cosim.roads import make_road
 
 #: The flavours of the plant and controller FMUs (``--fmus``).
@@ -62,6 +62,16 @@ def positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text}")
     return value
+
+
+def comma_list(kind, text: str, what: str) -> tuple:
+    """The values of a comma-separated option ``what`` (``--speeds``), each read by ``kind``
+    (``float``, ``int``); empty items are skipped."""
+    try:
+        return tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ConfigurationError(f"{what}: {text!r} is not a comma-separated list of "
+                                 f"{kind.__name__} values.") from None
 
 
 def add_experiment_options(p: argparse.ArgumentParser, stop_time_default=defaults.STOP_TIME,
@@ -291,3 +301,23 @@ def check_fmi(flavour: str | None, fmi: str) -> None:
         raise ConfigurationError(f"--fmi 3 needs --fmus native (got "
                                  f"{'--fmus ' + flavour if flavour else 'no --fmus'}): only "
                                  f"the native FMUs have FMI 3.0 variants.")
+
+
+def report_comfort(args, out: Path, run, total, statements, files: str) -> int:
+    """Run a comfort study (``run()`` returns its summary, the quarter car's or the
+    vehicle's) and say what it found: on Ctrl-C, how many of the ``total()`` runs were done
+    (``EXIT_INTERRUPTED``); else, without ``-q``, the lines ``statements(summary)`` and the
+    files written (``OUT/report.md`` and ``files``)."""
+    try:
+        summary = run()
+    except Interrupted as exc:
+        print(f"cosim comfort: interrupted after {len(exc.done)} of {total()} runs; wrote "
+              f"{out / 'runs.csv'} (the runs done, no verdict)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if args.quiet:
+        return EXIT_OK
+    for line in statements(summary):
+        print(line)
+    print(f"{summary['runs']} runs in {summary['elapsed_s']:.0f} s; wrote {args.out}/report.md, "
+          f"{files}")
+    return EXIT_OK
