@@ -78,16 +78,26 @@ class MarginSettings:
         if self.x1_0 == 0 or not math.isfinite(self.x1_0):
             problems.append(f"The release x1(0) must be a finite displacement other than 0 m, "
                             f"got {self.x1_0!r}.")
-        if self.window.start >= self.stop_time:
-            problems.append(f"The fit window's start {self.window.start!r} s must lie before "
-                            f"the stop time {self.stop_time!r} s.")
-        for c in controllers:
-            if c == "passive":
-                problems.append("The passive controller has no loop through the delay, so no "
-                                "delay margin; leave it out.")
-                continue
-            problems += self.point(c, self.grid[0] if self.grid else 0.0).problems()
+        problems += run_problems(self, controllers, lambda c: self.point(
+            c, self.grid[0] if self.grid else 0.0).problems())
         return list(dict.fromkeys(problems))
+
+
+def run_problems(settings, controllers, controller_problems) -> list[str]:
+    """The problems of the runs that the quarter car's and the vehicle's margin settings
+    share: a fit window that starts after the stop time, and each controller (passive has
+    no margin; ``controller_problems(c)`` those of the others' runs)."""
+    problems = []
+    if settings.window.start >= settings.stop_time:
+        problems.append(f"The fit window's start {settings.window.start!r} s must lie before "
+                        f"the stop time {settings.stop_time!r} s.")
+    for c in controllers:
+        if c == "passive":
+            problems.append("The passive controller has no loop through the delay, so no "
+                            "delay margin; leave it out.")
+            continue
+        problems += controller_problems(c)
+    return problems
 
 
 def fmu_free_responses(controller: str, fmus: dict, settings: MarginSettings):

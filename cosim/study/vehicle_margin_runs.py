@@ -42,6 +42,7 @@ from cosim.errors import CosimError
 from cosim.metrics.decay import FitWindow
 from cosim.roads.vehicle import CORNERS
 from cosim.study.delay_margin import FreeResponse
+from cosim.study.margin_runs import run_problems
 from fmu_vehicle.parameters import VehicleParameters
 
 __all__ = ["RELEASE_AT_CORNERS", "VEHICLE_SIGNALS", "VehicleMarginSettings",
@@ -119,18 +120,10 @@ class VehicleMarginSettings:
                             f"VehicleRidePlant's (or are the release's).")
         else:
             problems += VehicleParameters(**self.plant()).validate()
-        if self.window.start >= self.stop_time:
-            problems.append(f"The fit window's start {self.window.start!r} s must lie before "
-                            f"the stop time {self.stop_time!r} s.")
-        for c in controllers:
-            if c == "passive":
-                problems.append("The passive controller has no loop through the delay, so no "
-                                "delay margin; leave it out.")
-                continue
-            point = RunPoint(road="flat", controller=c, delay=self.grid[0] if self.grid
-                             else 0.0, stop_time=self.stop_time, step=self.step,
-                             parameters=dict(self.parameters).get(c, ()))
-            problems += point.controller_problems()
+        problems += run_problems(self, controllers, lambda c: RunPoint(
+            road="flat", controller=c, delay=self.grid[0] if self.grid else 0.0,
+            stop_time=self.stop_time, step=self.step,
+            parameters=dict(self.parameters).get(c, ())).controller_problems())
         return list(dict.fromkeys(problems))
 
     def run_callable(self, controller: str, fmus: dict):
