@@ -15,7 +15,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from cosim import defaults, provenance
+from cosim import defaults
 from cosim.cli.common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
@@ -34,6 +34,8 @@ from cosim.cli.run_options import (
     output_problems,
     partial_note,
     progress_bar,
+    road_file_record,
+    run_record,
 )
 from cosim.cli.run_vehicle import cmd_run_vehicle
 from cosim.cli.settings import parse_settings
@@ -44,7 +46,6 @@ from cosim.engine.parameters import parameter_defaults
 from cosim.engine.point import PLANT_FMU, PLANT_PREFIX, RunPoint, point_fmus, run_point
 from cosim.engine.results import json_ready
 from cosim.errors import ConfigurationError, SettingsError
-from cosim.roads import shipped_road_file
 from cosim.study.run_figure import plot_runs, view
 
 HELP = "run one co-simulation and write its result, metrics and picture"
@@ -165,11 +166,7 @@ def _road_record(point: RunPoint, road) -> dict:
     record = {"spec": point.road, "name": road.name, "label": road.label, "seed": point.seed,
               "speed": point.speed,
               "lateral_offset": point.lateral_offset}
-    path = shipped_road_file("belgian_block.crg") if point.road == "belgian-block" else \
-        Path(point.road)
-    if path.suffix.lower() in (".csv", ".crg") and path.is_file():
-        record.update(file=str(path.resolve()), sha256=provenance.file_sha256(path))
-    return record
+    return record | road_file_record(point.road)
 
 
 def cmd_run(args) -> int:
@@ -195,13 +192,8 @@ def cmd_run(args) -> int:
     started, wall = datetime.now(UTC), time.perf_counter()
     fmus = fmu_paths(args.fmu_dir, out, point_fmus(point.controller), args.fmus, args.fmi)
     experiment = point.experiment()
-    record = {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
-              "parameters": point.effective_parameters(setting_sources),
-              "provenance": {"software": provenance.software(),
-                             "fmus": {n: provenance.fmu_record(p) for n, p in fmus.items()},
-                             "road": _road_record(point, experiment.road),
-                             "command": ["cosim", *sys.argv[1:]],
-                             "started": started.isoformat(timespec="seconds")}}
+    record = run_record(values, sources, point.effective_parameters(setting_sources), fmus,
+                        _road_record(point, experiment.road), started)
     envelope = None
 
     def accumulators(columns):

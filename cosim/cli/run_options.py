@@ -1,17 +1,19 @@
 """What ``cosim run`` shares between the quarter car (:mod:`cosim.cli.run`) and the full
 vehicle (:mod:`cosim.cli.run_vehicle`): the options' defaults, the stop time a sampled road
-gives, the check of the output formats, the progress bar and the note of a partial run's
-figure."""
+gives, the check of the output formats, the progress bar, the note of a partial run's
+figure and the provenance record of ``metrics.json``."""
 
 from __future__ import annotations
 
 import math
+import sys
+from pathlib import Path
 
 from tqdm import tqdm
 
-from cosim import defaults
+from cosim import defaults, provenance
 from cosim.cli.common import show_progress
-from cosim.roads import make_road
+from cosim.roads import make_road, shipped_road_file
 
 #: The options of a run and their built-in defaults (None for stop_time: the road decides).
 OPTION_DEFAULTS = {"controller": defaults.CONTROLLER, "road": defaults.ROAD,
@@ -66,3 +68,26 @@ def output_problems(formats) -> list[str]:
             return ["--format mdf4 needs asammdf: pip install \".[mdf]\" (or pip install "
                     "asammdf)."]
     return []
+
+
+def road_file_record(spec: str) -> dict:
+    """``{"file", "sha256"}`` of the road file a run reads (a CSV or OpenCRG file given by
+    its path, or the shipped Belgian block), else ``{}``."""
+    path = shipped_road_file("belgian_block.crg") if spec == "belgian-block" else Path(spec)
+    if path.suffix.lower() in (".csv", ".crg") and path.is_file():
+        return {"file": str(path.resolve()), "sha256": provenance.file_sha256(path)}
+    return {}
+
+
+def run_record(values: dict, sources: dict, parameters: dict, fmus: dict, road: dict,
+               started) -> dict:
+    """What ``metrics.json`` holds beside the metrics, the quarter car's and the vehicle's:
+    every setting with its source, the FMUs' ``parameters``, and the provenance (the
+    software, each FMU of ``fmus``, the ``road`` record, the command line and the time
+    ``started``; the caller adds ``wall_time_s``)."""
+    return {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
+            "parameters": parameters,
+            "provenance": {"software": provenance.software(),
+                           "fmus": {n: provenance.fmu_record(p) for n, p in fmus.items()},
+                           "road": road, "command": ["cosim", *sys.argv[1:]],
+                           "started": started.isoformat(timespec="seconds")}}

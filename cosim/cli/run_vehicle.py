@@ -22,7 +22,7 @@ import time
 from datetime import UTC, datetime
 from pathlib import Path
 
-from cosim import defaults, provenance
+from cosim import defaults
 from cosim.build.native import native_supported
 from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.common import (
@@ -39,6 +39,8 @@ from cosim.cli.run_options import (
     output_problems,
     partial_note,
     progress_bar,
+    road_file_record,
+    run_record,
 )
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import fmu_of
@@ -47,7 +49,6 @@ from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
 from cosim.engine.vehicle_run import VEHICLE_FMU, run_vehicle, vehicle_experiment
 from cosim.errors import ConfigurationError, SettingsError
-from cosim.roads import shipped_road_file
 from cosim.roads.vehicle import CORNERS
 from cosim.study.vehicle_figure import plot_vehicle_run, vehicle_envelope
 from fmu_vehicle.vehicle_ride_plant_slave import VehicleRidePlant
@@ -122,11 +123,7 @@ def _road_record(values: dict, road) -> dict:
               "speed": values["speed"], "lateral_offset": values["lateral_offset"],
               "rear_delay_s": road.delay, "tracks": road.tracks,
               "lateral_positions": dict(road.lateral)}
-    path = shipped_road_file("belgian_block.crg") if values["road"] == "belgian-block" else \
-        Path(values["road"])
-    if path.suffix.lower() in (".csv", ".crg") and path.is_file():
-        record.update(file=str(path.resolve()), sha256=provenance.file_sha256(path))
-    return record
+    return record | road_file_record(values["road"])
 
 
 def cmd_run_vehicle(args) -> int:
@@ -168,14 +165,9 @@ def cmd_run_vehicle(args) -> int:
     if model:
         fmus.update(fmu_paths(args.fmu_dir, out, (model,), args.fmus, args.fmi))
     out.mkdir(parents=True, exist_ok=True)
-    record = {"settings": {k: {"value": v, "source": sources[k]} for k, v in values.items()},
-              "parameters": {"controller": _corner_parameters(values, controller),
-                             "plant": _plant_parameters(plant)},
-              "provenance": {"software": provenance.software(),
-                             "fmus": {n: provenance.fmu_record(p) for n, p in fmus.items()},
-                             "road": _road_record(values, experiment.road),
-                             "command": ["cosim", *sys.argv[1:]],
-                             "started": started.isoformat(timespec="seconds")}}
+    record = run_record(values, sources, {"controller": _corner_parameters(values, controller),
+                                          "plant": _plant_parameters(plant)},
+                        fmus, _road_record(values, experiment.road), started)
     envelope = None
 
     def accumulators(columns):
