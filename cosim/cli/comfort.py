@@ -36,7 +36,8 @@ OUT/runs.csv, OUT/comfort.json and OUT/figures/comfort_pareto.png.
 --vehicle full: the full vehicle, the same controller at each corner (passive, skyhook, lqr,
 ft, ft-tuned), beside the quarter car on the same roads, plus the Belgian block and a bump
 taken by the left wheels; OUT/report.md says whether each controller keeps its quarter-car
-ranking and what pitch and roll do (docs/vehicle-comfort.md)."""
+ranking and what pitch and roll do, OUT/figures/vehicle_comfort.png draws each controller's
+a_w,z, a_v, pitch and roll over passive's per road and speed (docs/vehicle-comfort.md)."""
 EXAMPLES = """\
   cosim comfort --tuned examples/ft_tuned.ssv      the full study with tuned ft (189 runs)
   cosim comfort --classes C --speeds 20 --seeds 0,1 --stop-time 10 --out comfort_c

@@ -97,4 +97,4 @@ def cmd_vehicle_comfort(args) -> int:
         lambda: len(vehicle_comfort_runs(settings)),
         lambda summary: [summary["ranking"]["statement"],
                          *(v["statement"] for v in summary["verdicts"])],
-        "summary.csv, runs.csv, comfort.json")
+        "summary.csv, runs.csv, comfort.json, figures/vehicle_comfort.png")

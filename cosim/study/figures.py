@@ -291,6 +291,68 @@ def comfort_pareto(cells, z_max: float, path: Path) -> Path:
     return _save(fig, path)
 
 
+#: The panels of :func:`vehicle_comfort`: (metric, what it is) of the vehicle study's cells.
+VEHICLE_PANELS = (("heave_acceleration_wk_rms", "heave a_w,z (W_k)"),
+                  ("vibration_total_value", "vibration total value a_v"),
+                  ("pitch_acceleration_we_rms", "pitch a_w,ry (W_e)"),
+                  ("roll_acceleration_we_rms", "roll a_w,rx (W_e)"))
+
+#: The layout of :func:`vehicle_comfort` (fixed: no second drawing by ``tight_layout``).
+VEHICLE_MARGINS = {"left": 0.07, "right": 0.84, "bottom": 0.17, "top": 0.91, "hspace": 0.2,
+                   "wspace": 0.2}
+
+
+def vehicle_comfort(cells, path: Path) -> Path:
+    """The full vehicle's comfort against passive (:mod:`cosim.study.vehicle_comfort`):
+    for each road and speed of the study (the ISO conditions, then the events), each
+    controller's mean a_w,z, a_v, pitch a_w,ry and roll a_w,rx over passive's mean in the
+    same condition, one panel each, on a log axis with passive's 1 dashed. A controller
+    with a diverged or failed run in a condition has no mean there: it is drawn open at
+    the top of the panel."""
+    plt = _plt()
+    conditions = list(dict.fromkeys((c.road_class, c.speed) for c in cells))
+    names = [n for n in dict.fromkeys(c.controller for c in cells) if n != "passive"]
+    by = {(c.controller, c.road_class, c.speed): c for c in cells}
+    x = np.arange(len(conditions))
+    offsets = 0.6 * (np.arange(len(names)) - (len(names) - 1) / 2) / max(len(names), 1)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5), sharex=True, squeeze=False)
+    for ax, (metric, label) in zip(axes.flat, VEHICLE_PANELS):
+        for name, dx in zip(names, offsets):
+            style = marker_style(name)
+            style.pop("label")
+            mine = np.array([by[(name, *k)].mean(metric) for k in conditions])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratios = mine / np.array([by[("passive", *k)].mean(metric) for k in conditions])
+            failed = np.array([by[(name, *k)].usable < by[(name, *k)].runs
+                               for k in conditions])
+            ok = np.isfinite(ratios)
+            ax.scatter(x[ok] + dx, ratios[ok], s=40, edgecolors="k", linewidths=0.3,
+                       **style)
+            gone = failed & ~ok
+            if gone.any():
+                ax.scatter(x[gone] + dx, np.full(gone.sum(), 0.97), s=40, clip_on=False,
+                           transform=ax.get_xaxis_transform(), marker=style["marker"],
+                           facecolors="none", edgecolors=style.get("color", "k"))
+        ax.axhline(1.0, color="k", ls="--", lw=0.9)
+        ax.set_yscale("log")
+        plain_ticks(ax.yaxis)
+        ax.grid(alpha=0.3, which="both")
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel("controller / passive (–)")
+    for ax in axes[-1]:
+        ax.set_xticks(x, [f"{road}, {speed:g} m/s" for road, speed in conditions],
+                      rotation=35, ha="right", fontsize=8)
+    handles = [plt.Line2D([], [], ls="", markeredgecolor="k", markeredgewidth=0.3,
+                          **_legend_marker(n)) for n in names]
+    handles.append(plt.Line2D([], [], ls="", marker="o", markerfacecolor="none",
+                              markeredgecolor="0.3",
+                              label="diverged or failed\n(open, at the top)"))
+    axes[0][1].legend(handles=handles, fontsize=7, loc="upper left",
+                      bbox_to_anchor=(1.02, 1.0))
+    fig.suptitle("The full vehicle's comfort against passive, from rest (means over the seeds)")
+    return _save(fig, path, VEHICLE_MARGINS)
+
+
 def plain_ticks(axis) -> None:
     """Tick labels of a log axis as plain numbers ("0.6", not "6 x 10^-1"); the minor ticks
     labelled only while the axis spans less than :data:`MINOR_LABEL_SPAN` (else they

@@ -1,5 +1,6 @@
 """Running the vehicle comfort study and writing its files: :func:`run_vehicle_comfort`
-(``OUT/report.md``, ``OUT/summary.csv``, ``OUT/runs.csv``, ``OUT/comfort.json``).
+(``OUT/report.md``, ``OUT/summary.csv``, ``OUT/runs.csv``, ``OUT/comfort.json``,
+``OUT/figures/vehicle_comfort.png``: :func:`cosim.study.figures.vehicle_comfort`).
 
 ``summary.csv`` has one row per model (``quarter``, ``vehicle``), controller and condition,
 with the mean, standard deviation, minimum and maximum over the seeds of every metric of
@@ -15,6 +16,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 from cosim.engine.results import json_ready
+from cosim.study import figures
 from cosim.study.comfort import RULE, Cell, table_rows
 from cosim.study.runner import StudyRun, execute_keeping_done
 from cosim.study.vehicle_comfort import (
@@ -31,6 +33,8 @@ from cosim.study.vehicle_verdicts import RANKING_RULE, verdicts
 #: Every metric of either model, in the order of the CSV files.
 METRICS = tuple(dict.fromkeys(k for m in MODELS for k, _ in COLUMNS[m]))
 STATS = ("mean", "std", "min", "max")
+#: The figure's file name in ``OUT/figures``.
+FIGURE = "vehicle_comfort.png"
 
 
 def run_vehicle_comfort(out: str | Path, settings: VehicleComfortSettings, fmus: dict,
@@ -47,7 +51,7 @@ def run_vehicle_comfort(out: str | Path, settings: VehicleComfortSettings, fmus:
     cells = summarise(outcomes, settings)
     found = verdicts(cells, settings)
     elapsed = time.perf_counter() - started
-    out.mkdir(parents=True, exist_ok=True)
+    figure = figures.vehicle_comfort(cells["vehicle"], out / "figures" / FIGURE)
     _write_runs(out / "runs.csv", runs, outcomes)
     _write_summary(out / "summary.csv", cells)
     summary = {"settings": asdict(settings), "runs": len(runs), "elapsed_s": elapsed,
@@ -56,14 +60,15 @@ def run_vehicle_comfort(out: str | Path, settings: VehicleComfortSettings, fmus:
                               "speed": c.speed, "runs": c.runs, "usable": c.usable,
                               "stats": c.stats} for c in cells[m]] for m in cells}}
     (out / "comfort.json").write_text(json.dumps(json_ready(summary), indent=2) + "\n")
-    (out / "report.md").write_text("\n".join(markdown(cells, found, settings, len(runs),
-                                                      elapsed)))
+    (out / "report.md").write_text("\n".join(markdown(
+        cells, found, settings, str(figure.relative_to(out)), len(runs), elapsed)))
     return summary
 
 
 def markdown(cells: dict[str, list[Cell]], found: dict, settings: VehicleComfortSettings,
-             runs: int, elapsed: float) -> list[str]:
-    """The report: set-up, verdicts, the vehicle's table, the quarter car's."""
+             figure: str, runs: int, elapsed: float) -> list[str]:
+    """The report: set-up, verdicts, the figure (its path ``figure``, relative to the
+    report), the vehicle's table, the quarter car's."""
     seeds = ", ".join(str(s) for s in settings.seeds)
     lines = [
         "# Comfort on the full vehicle, one controller per corner", "",
@@ -82,6 +87,8 @@ def markdown(cells: dict[str, list[Cell]], found: dict, settings: VehicleComfort
         f"Ranking: {RANKING_RULE}. Below passive: {RULE}.", "",
         f"- {found['ranking']['statement']}"]
     lines += [f"- {v['statement']}" for v in found["controllers"]]
+    lines += ["", f"![The vehicle's a_w,z, a_v, pitch and roll over passive's, per road and "
+              f"speed]({figure})"]
     for model, title in (("vehicle", "The vehicle"), ("quarter", "The quarter car")):
         columns = COLUMNS[model]
         lines += ["", f"## {title}", "",

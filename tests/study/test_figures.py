@@ -51,3 +51,41 @@ def test_fig10_is_drawn_on_the_compensated_runs_scale(tmp_path, monkeypatch):
     notes = [t.get_text() for t in force.texts]
     assert len(notes) == 1 and "diverged at t = 0.5 s" in notes[0]
     assert "no compensation leaves it at t =" in notes[0]
+
+
+def _vehicle_cell(name, road, value, usable=2):
+    """A vehicle study's cell whose four plotted metrics all have the mean ``value``."""
+    from cosim.study.comfort import Cell
+
+    stats = {metric: dict(mean=value, std=0.0, min=value, max=value)
+             for metric, _ in figures.VEHICLE_PANELS}
+    return Cell(name, road, 20.0, 2, usable, stats)
+
+
+def test_the_vehicle_comfort_figure_draws_each_controller_over_passive(tmp_path, monkeypatch):
+    nan = float("nan")
+    cells = [_vehicle_cell("passive", "C", 2.0), _vehicle_cell("lqr", "C", 1.8),
+             _vehicle_cell("ft", "C", 3.0),
+             _vehicle_cell("passive", "bump-left", 0.5), _vehicle_cell("lqr", "bump-left", 0.4),
+             _vehicle_cell("ft", "bump-left", nan, usable=1)]
+    drawn = []
+
+    def save(fig, path, margins=None):
+        drawn.append(fig)
+        return original(fig, path, margins)
+
+    original = figures._save
+    monkeypatch.setattr(figures, "_save", save)
+    path = figures.vehicle_comfort(cells, tmp_path / "figures" / "vehicle_comfort.png")
+    assert path.stat().st_size > 20_000
+    panels = drawn[0].axes[:4]
+    assert [ax.get_title() for ax in panels] == [label for _, label in figures.VEHICLE_PANELS]
+    for ax in panels:
+        lqr, ft, ft_failed = ax.collections
+        # lqr: 1.8 / 2.0 on C, 0.4 / 0.5 on the bump; ft: 3.0 / 2.0 on C, failed on the bump.
+        np.testing.assert_allclose(lqr.get_offsets()[:, 1], [0.9, 0.8], rtol=1e-12)
+        np.testing.assert_allclose(ft.get_offsets()[:, 1], [1.5], rtol=1e-12)
+        assert ft.get_offsets()[0, 0] < 0.5 < ft_failed.get_offsets()[0, 0]  # C, then bump
+        assert ft_failed.get_offsets()[0, 1] == pytest.approx(0.97)  # at the panel's top
+    labels = [t.get_text() for t in panels[-1].get_xticklabels()]
+    assert labels == ["C, 20 m/s", "bump-left, 20 m/s"]

@@ -131,7 +131,12 @@ def test_a_short_vehicle_study_writes_verdicts_that_follow_from_its_summary(
         keeps = order["quarter"].index(name) == order["vehicle"].index(name)
         assert ("(keeps its" if keeps else "(does not keep its") in statements[name]
     assert math.isfinite(float(rows[("vehicle", "ft", "bump-left", 12.5)]["roll_peak_mean"]))
-    assert "lqr: overall rank" in capsys.readouterr().out
+    stdout = capsys.readouterr().out
+    assert "lqr: overall rank" in stdout
+    # The figure of the verdicts: written, named by the report and by the command's last line.
+    assert (out / "figures" / "vehicle_comfort.png").stat().st_size > 20_000
+    assert "](figures/vehicle_comfort.png)" in report
+    assert stdout.rstrip().endswith("comfort.json, figures/vehicle_comfort.png")
 
 
 def test_bad_vehicle_study_settings_are_refused_naming_each(tmp_path, capsys):
