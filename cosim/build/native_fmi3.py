@@ -28,11 +28,11 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from cosim.build.archive import write_archive
-from cosim.build.fmus import FMU_SOURCES
 from cosim.build.model_description import UNIT_BASE_EXPONENTS, xml_value
 from cosim.build.native import (
     GENERATION_TOOL,
     NATIVE_MODELS,
+    NativeModel,
     binaries_and_sources,
     native_supported,
     slave_class,
@@ -217,31 +217,34 @@ def build_description(identifier: str, c_names: list[str]) -> bytes:
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True)
 
 
-def build_native3_fmu(name: str, out_dir: str | Path = "build/fmus/native-fmi3",
+def build_native3_fmu(name: str | NativeModel, out_dir: str | Path = "build/fmus/native-fmi3",
                       platforms: dict[str, list[str] | None] | None = None,
                       extra_flags: tuple[str, ...] = ()) -> Path:
-    """Build the FMI 3.0 variant of the native FMU ``name`` into ``out_dir/<name>.fmu``.
+    """Build the FMI 3.0 variant of the native FMU ``name`` (a key of
+    :data:`cosim.build.native.NATIVE_MODELS`, or a :class:`NativeModel` such as the
+    vehicle's) into ``out_dir/<name>.fmu``.
 
     ``platforms`` maps FMI 3.0 platform tuples to compilers
     (:func:`cosim.build.native.select_platforms`); by default x86_64-linux with the
     system compiler.
     """
-    if name not in NATIVE_MODELS:
+    if not isinstance(name, NativeModel) and name not in NATIVE_MODELS:
         raise ConfigurationError(f"No native flavour of {name!r}; there are "
                                  f"{', '.join(sorted(NATIVE_MODELS))}.")
+    model = name if isinstance(name, NativeModel) else NATIVE_MODELS[name]
+    name, source = model.model_identifier, model.fmu_source
     why = native_supported()
     if why:
         raise CosimError(f"The native {name} cannot be built: {why}")
     platforms = platforms or {HOST_PLATFORM3: None}
-    cls = slave_class(name)
-    source = FMU_SOURCES[name]
+    cls = slave_class(model)
     variables3 = fmi3_variables(cls.VARIABLES)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="cosim_native3_") as tmp:
         sources = Path(tmp) / "sources"
         extra = {VARIABLES3_HEADER: variables3_header(variables3, name).encode()}
-        c_names, guid = stage_sources(name, sources, fmi=3, extra=extra)
+        c_names, guid = stage_sources(model, sources, fmi=3, extra=extra)
         (sources / "buildDescription.xml").write_bytes(build_description(name, c_names))
         entries = {"modelDescription.xml": model_description3(
             cls, name, guid, variables3, source.capabilities, source.default_experiment)}

@@ -38,16 +38,26 @@ FLAVOURS = {"python": "build/fmus", "native": "build/fmus/native"}
 
 
 def build_vehicle_fmu(out_dir: str | Path | None = None, flavour: str = "python",
-                      extra_flags: tuple[str, ...] = ()) -> Path:
+                      extra_flags: tuple[str, ...] = (), fmi: int = 2) -> Path:
     """Build ``VehicleRidePlant.fmu`` of ``flavour`` (``"python"``: pythonfmu, or
     ``"native"``: C99) into ``out_dir`` (default ``build/fmus``, or ``build/fmus/native``)
     from the installed sources; return its path.
 
     ``extra_flags`` are added to the C compiler's (a sanitizer build); native only.
+    ``fmi`` 3 builds the native FMI 3.0 variant (default folder ``build/fmus/native-fmi3``),
+    from the same C core through the FMI 3.0 wrapper, as for the quarter car's FMUs.
     """
     if flavour not in FLAVOURS:
         raise ConfigurationError(f"flavour = {flavour!r}: the vehicle FMU is built as one of "
                                  f"{', '.join(FLAVOURS)}.")
+    if fmi not in (2, 3) or (fmi == 3 and flavour != "native"):
+        raise ConfigurationError(f"fmi = {fmi!r}: the vehicle FMU is FMI 2 in both flavours "
+                                 f"or FMI 3 in the native one (flavour = {flavour!r}).")
+    if fmi == 3:
+        from cosim.build.native_fmi3 import build_native3_fmu
+
+        return build_native3_fmu(VEHICLE_NATIVE, out_dir or "build/fmus/native-fmi3",
+                                 extra_flags=extra_flags)
     out_dir = FLAVOURS[flavour] if out_dir is None else out_dir
     if flavour == "native":
         return build_native_fmu(VEHICLE_NATIVE, out_dir, extra_flags=extra_flags)

@@ -134,9 +134,6 @@ def settings_from(args) -> tuple[list[str], MarginSettings | VehicleMarginSettin
     controllers = list(dict.fromkeys(args.controller or MARGIN_CONTROLLERS))
     given = tuple(sorted(parse_settings(args.set).items()))
     release, problems = _release(args)
-    if args.vehicle == "full" and args.fmi != "2":
-        problems.append(f"--fmi {args.fmi}: the vehicle plant has no FMI 3.0 variant; "
-                        f"--vehicle full runs FMI 2.0 FMUs.")
     kind = MarginSettings if args.vehicle == "quarter" else VehicleMarginSettings
     settings = kind(
         grid=_grid(args.grid), tolerance=args.tolerance, max_rounds=args.max_rounds,
@@ -154,8 +151,8 @@ def cmd_delay_margin(args) -> int:
     out = check_writable(args.out)
     if args.vehicle == "full":
         names = tuple(dict.fromkeys(n for c in controllers if (n := fmu_of(c))))
-        fmus = {VEHICLE_FMU: vehicle_fmu(args.fmu_dir, out, args.fmus),
-                **(fmu_paths(args.fmu_dir, out, names, args.fmus) if names else {})}
+        fmus = {VEHICLE_FMU: vehicle_fmu(args.fmu_dir, out, args.fmus, args.fmi),
+                **(fmu_paths(args.fmu_dir, out, names, args.fmus, args.fmi) if names else {})}
     else:
         names = tuple(dict.fromkeys(n for c in controllers for n in point_fmus(c)))
         fmus = fmu_paths(args.fmu_dir, out, names, args.fmus, args.fmi)

@@ -34,6 +34,9 @@ from cosim.cli.run_options import (
     output_problems,
     partial_note,
     progress_bar,
+    read_record,
+    recorded_vehicle,
+    repeats,
     road_file_record,
     run_record,
 )
@@ -81,10 +84,10 @@ def add_parser(subparsers):
                    help="record the 64 FLS weights W_hat[i] too (default: only their norm "
                         "W_norm and the other diagnostics)")
     add_output_options(p, default_out="out")
-    p.add_argument("--vehicle", choices=("quarter", "full"), default="quarter",
+    p.add_argument("--vehicle", choices=("quarter", "full"), default=None,
                    help="quarter: the quarter car; full: the full-vehicle plant with the "
-                        "controller at each corner (--from, --road-past-end hold and --fmi 3 "
-                        "are refused with it), see docs/results.md (default: quarter)")
+                        "controller at each corner, see docs/results.md (default: the "
+                        "--from run's, else quarter)")
     p.add_argument("--from", dest="from_file", default=None, metavar="METRICS_JSON",
                    help="repeat the run recorded in a metrics.json: its settings and FMU "
                         "parameters, the options given here on top")
@@ -95,29 +98,20 @@ def _recorded(path: str | None) -> tuple[dict, dict]:
     """``(options, parameters)`` recorded in a metrics.json written by ``cosim run``."""
     if path is None:
         return {}, {}
+    record = read_record(path)
+    if recorded_vehicle(path) == "full":
+        raise ConfigurationError(f"--from {path}: it records a --vehicle full run, not a "
+                                 f"quarter-car one; give --vehicle full, or no --vehicle.")
     try:
-        record = json.loads(Path(path).read_text())
         options = {k: v["value"] for k, v in record["settings"].items()}
         fmus = {"plant": PLANT_FMU, "controller": fmu_of(options["controller"])}
         parameters = {group: {k: v["value"] for k, v in values.items()
-                              if _repeat(fmus[group], k, v)}
+                              if repeats(v, parameter_defaults(fmus[group]).get(k))}
                       for group, values in record["parameters"].items()}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
         raise ConfigurationError(f"--from {path}: not a metrics.json written by cosim run "
                                  f"({type(exc).__name__}: {exc}).") from None
     return options, parameters
-
-
-def _repeat(fmu: str, name: str, recorded: dict) -> bool:
-    """Whether a recorded FMU parameter is set again to repeat the run: every value that
-    was set, and a default only where today's default differs from it. Values that follow
-    an option (``tau_nominal`` the delay, a controller's own values) follow it again, so
-    that an option given beside ``--from`` still acts."""
-    if recorded["source"] in ("delay", "controller", "lqr design"):
-        return False
-    if recorded["source"] != "default":
-        return True
-    return parameter_defaults(fmu).get(name) != recorded["value"]
 
 
 def _resolve(args) -> tuple[dict, dict]:
@@ -171,7 +165,9 @@ def _road_record(point: RunPoint, road) -> dict:
 
 def cmd_run(args) -> int:
     check_fmi(args.fmus, args.fmi)  # a contradiction of two options: one line, at once
-    if getattr(args, "vehicle", "quarter") == "full":
+    args.vehicle = getattr(args, "vehicle", None) or recorded_vehicle(args.from_file) \
+        or "quarter"
+    if args.vehicle == "full":
         return cmd_run_vehicle(args)
     values, sources = _resolve(args)
     problems = []

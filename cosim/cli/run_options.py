@@ -1,10 +1,11 @@
 """What ``cosim run`` shares between the quarter car (:mod:`cosim.cli.run`) and the full
 vehicle (:mod:`cosim.cli.run_vehicle`): the options' defaults, the stop time a sampled road
 gives, the check of the output formats, the progress bar, the note of a partial run's
-figure and the provenance record of ``metrics.json``."""
+figure, the provenance record of ``metrics.json`` and reading it back for ``--from``."""
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ from tqdm import tqdm
 
 from cosim import defaults, provenance
 from cosim.cli.common import show_progress
+from cosim.errors import ConfigurationError
 from cosim.roads import make_road, shipped_road_file
 
 #: The options of a run and their built-in defaults (None for stop_time: the road decides).
@@ -91,3 +93,36 @@ def run_record(values: dict, sources: dict, parameters: dict, fmus: dict, road: 
                            "fmus": {n: provenance.fmu_record(p) for n, p in fmus.items()},
                            "road": road, "command": ["cosim", *sys.argv[1:]],
                            "started": started.isoformat(timespec="seconds")}}
+
+
+def read_record(path: str) -> dict:
+    """The ``metrics.json`` at ``path`` as written by ``cosim run`` (its ``settings`` with
+    a value each, and its ``parameters``), or one error naming the file."""
+    try:
+        record = json.loads(Path(path).read_text())
+        if not all(isinstance(v, dict) and "value" in v for v in record["settings"].values()) \
+                or not isinstance(record["parameters"], dict):
+            raise ValueError("its settings or parameters are not those of cosim run")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ConfigurationError(f"--from {path}: not a metrics.json written by cosim run "
+                                 f"({type(exc).__name__}: {exc}).") from None
+    return record
+
+
+def recorded_vehicle(path: str | None) -> str | None:
+    """The model (``"quarter"`` or ``"full"``) of the run recorded at ``path``; None
+    without ``--from``."""
+    if path is None:
+        return None
+    vehicle = read_record(path)["settings"].get("vehicle", {"value": "quarter"})["value"]
+    return "full" if vehicle == "full" else "quarter"
+
+
+def repeats(recorded: dict, default) -> bool:
+    """Whether a recorded FMU parameter (``{"value", "source"}``) is set again to repeat the
+    run: every value that was set, and a default only where today's ``default`` differs
+    from it. Values that follow an option (``tau_nominal`` the delay, a controller's own
+    values) follow it again, so that an option given beside ``--from`` still acts."""
+    if recorded["source"] in ("delay", "controller", "lqr design"):
+        return False
+    return recorded["source"] != "default" or default != recorded["value"]

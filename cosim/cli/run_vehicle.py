@@ -8,8 +8,11 @@ The options of ``cosim run``, with the quarter car's defaults and sources: the e
 (road, seed, lateral offset, speed, delay, step, stop time), ``--controller``, ``--set``
 (controller parameters, ``plant.NAME`` for the vehicle's), ``--record-weights``,
 ``--format``, ``--no-plot``, ``--road-past-end``, ``--out``, ``--fmu-dir``, ``--fmus`` (the
-vehicle's flavour too), ``-q``. Those the vehicle does not carry (``--from``, ``--fmi 3``)
-are refused, each named, before anything is built or written. Ctrl-C keeps
+vehicle's flavour too), ``-q``, and ``--from OUT/metrics.json`` of a vehicle run, which
+repeats it bit for bit (the quarter car's rule: every setting and every FMU parameter that
+was set, the options given beside it on top), ``--fmi 3`` (the FMI 3.0 variants of the
+native vehicle plant and controllers). Every setting is checked before anything is built or
+written. Ctrl-C keeps
 the rows and the metrics of what ran, marks them interrupted (``success`` false, the
 ``message`` "interrupted at t = ..."; the figure's title) and exits with 130.
 """
@@ -29,6 +32,7 @@ from cosim.cli.common import (
     EXIT_FAILED,
     EXIT_INTERRUPTED,
     EXIT_OK,
+    check_fmi,
     check_writable,
     fmu_paths,
     warm_up_plotting,
@@ -39,12 +43,16 @@ from cosim.cli.run_options import (
     output_problems,
     partial_note,
     progress_bar,
+    read_record,
+    recorded_vehicle,
+    repeats,
     road_file_record,
     run_record,
 )
 from cosim.cli.settings import parse_settings
 from cosim.engine.controllers import fmu_of
 from cosim.engine.outputs import FILE_NAMES, open_outputs
+from cosim.engine.parameters import parameter_defaults
 from cosim.engine.point import RunPoint
 from cosim.engine.results import json_ready
 from cosim.engine.vehicle_run import VEHICLE_FMU, run_vehicle, vehicle_experiment
@@ -53,33 +61,68 @@ from cosim.roads.vehicle import CORNERS
 from cosim.study.vehicle_figure import plot_vehicle_run, vehicle_envelope
 from fmu_vehicle.vehicle_ride_plant_slave import VehicleRidePlant
 
-#: Options of ``cosim run`` and the value the vehicle takes (given otherwise: refused).
-UNSUPPORTED = {"from_file": (None, "--from"), "fmi": (("2",), "--fmi 3")}
+
+def _recorded(path: str | None) -> tuple[dict, dict, dict]:
+    """``(options, controller parameters, plant parameters)`` to repeat from the vehicle
+    run recorded in a metrics.json (``--from``; the controller's are those of the front
+    left corner, every corner having the same)."""
+    if path is None:
+        return {}, {}, {}
+    record = read_record(path)
+    if recorded_vehicle(path) != "full":
+        raise ConfigurationError(f"--from {path}: it records a quarter-car run, not a "
+                                 f"--vehicle full one; leave out --vehicle full.")
+    try:
+        options = {k: v["value"] for k, v in record["settings"].items() if k != "vehicle"}
+        model = fmu_of(options["controller"])
+        defaults_of = parameter_defaults(model) if model else {}
+        corner = record["parameters"]["controller"].get(CORNERS[0], {})
+        controller = {k: v["value"] for k, v in corner.items()
+                      if repeats(v, defaults_of.get(k))}
+        plant_defaults = {n: v["value"] for n, v in _plant_parameters({}, {}).items()}
+        plant = {k: v["value"] for k, v in record["parameters"]["plant"].items()
+                 if repeats(v, plant_defaults.get(k))}
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise ConfigurationError(f"--from {path}: not a metrics.json of cosim run --vehicle "
+                                 f"full ({type(exc).__name__}: {exc}).") from None
+    return options, controller, plant
 
 
-def _problems(args) -> list[str]:
-    return [f"{label} is not available with --vehicle full yet."
-            for name, (allowed, label) in UNSUPPORTED.items()
-            if getattr(args, name, None) not in (allowed if isinstance(allowed, tuple)
-                                                 else (allowed,))]
-
-
-def _resolve(args) -> tuple[dict, dict]:
+def _resolve(args, recorded: dict) -> tuple[dict, dict]:
     """``(values, sources)`` of every option of :data:`cosim.cli.run_options.OPTION_DEFAULTS`:
-    given here (``option``) or the default (``default``), and ``vehicle``."""
+    given here (``option``), ``recorded`` (``--from FILE``) or the default (``default``),
+    and ``vehicle``."""
     values, sources = {"vehicle": "full"}, {"vehicle": "option"}
     for name, default in OPTION_DEFAULTS.items():
         given = getattr(args, name, None)
-        values[name], sources[name] = (given, "option") if given not in (None, []) \
-            else (default, "default")
+        if given not in (None, []):
+            values[name], sources[name] = given, "option"
+        elif name in recorded:
+            values[name], sources[name] = recorded[name], f"--from {args.from_file}"
+        else:
+            values[name], sources[name] = default, "default"
     return values, sources
 
 
-def vehicle_fmu(fmu_dir, out: Path, flavour: str | None) -> Path:
+def vehicle_fmu(fmu_dir, out: Path, flavour: str | None, fmi: str = "2") -> Path:
     """``VehicleRidePlant.fmu`` as :func:`cosim.cli.common.fmu_paths` chooses the quarter
     car's plant: prebuilt in ``fmu_dir`` (the native one in ``fmu_dir/native``, taken where
     it is there unless ``--fmus python``), else built from source into ``OUT/fmus`` (native
-    where a C compiler is found, unless ``--fmus python``)."""
+    where a C compiler is found, unless ``--fmus python``). ``fmi`` "3": the native FMI 3.0
+    variant, in ``fmu_dir/native-fmi3`` or built into ``OUT/fmus/native-fmi3``."""
+    check_fmi(flavour, fmi)
+    if fmi == "3":
+        if fmu_dir is None:
+            why = native_supported()
+            if why:
+                raise ConfigurationError(f"--fmi 3: {why}")
+            return build_vehicle_fmu(out / "fmus" / "native-fmi3", "native", fmi=3)
+        path = Path(fmu_dir) / "native-fmi3" / f"{VEHICLE_FMU}.fmu"
+        if not path.is_file():
+            raise ConfigurationError(f"Prebuilt FMU not found: {path}; build it with "
+                                     f"cosim.build.vehicle.build_vehicle_fmu("
+                                     f"'{path.parent}', flavour='native', fmi=3).")
+        return path
     if fmu_dir is not None:
         native = Path(fmu_dir) / "native" / f"{VEHICLE_FMU}.fmu"
         use_native = flavour == "native" or (flavour is None and native.is_file())
@@ -98,20 +141,22 @@ def vehicle_fmu(fmu_dir, out: Path, flavour: str | None) -> Path:
     return build_vehicle_fmu(out / "fmus")
 
 
-def _corner_parameters(values: dict, controller: dict) -> dict:
-    """Every controller FMU parameter of each corner with its value and source, as the
-    quarter car's ``metrics.json`` has them (:meth:`RunPoint.effective_parameters`)."""
+def _corner_parameters(values: dict, controller: dict, sources: dict) -> dict:
+    """Every controller FMU parameter of each corner with its value and source (``sources``
+    of those set), as the quarter car's ``metrics.json`` has them
+    (:meth:`RunPoint.effective_parameters`)."""
     point = RunPoint(controller=values["controller"], delay=values["delay"],
                      parameters=tuple(controller.items()))
-    one = point.effective_parameters({"controller": dict.fromkeys(controller, "--set")})
+    one = point.effective_parameters({"controller": sources})
     return {c: one.get("controller", {}) for c in CORNERS}
 
 
-def _plant_parameters(plant: dict) -> dict:
-    """Every ``VehicleRidePlant`` parameter, its value and source (``default``, ``--set``)."""
+def _plant_parameters(plant: dict, sources: dict) -> dict:
+    """Every ``VehicleRidePlant`` parameter, its value and source (``default``, or that of
+    ``sources``: ``--set``, ``--from FILE``)."""
     record = {v.name: {"value": v.start, "source": "default"}
               for v in VehicleRidePlant.VARIABLES if v.causality == "parameter"}
-    record.update({n: {"value": v, "source": "--set"} for n, v in plant.items()})
+    record.update({n: {"value": v, "source": sources[n]} for n, v in plant.items()})
     return record
 
 
@@ -128,8 +173,12 @@ def _road_record(values: dict, road) -> dict:
 
 def cmd_run_vehicle(args) -> int:
     """Run the full vehicle from the options of ``cosim run`` (see the module docstring)."""
-    problems = _problems(args)
-    values, sources = _resolve(args)
+    problems = []
+    try:
+        recorded, controller, plant = _recorded(args.from_file)
+    except ConfigurationError as exc:
+        (recorded, controller, plant), problems = ({}, {}, {}), [str(exc)]
+    values, sources = _resolve(args, recorded)
     try:
         default_stop_time(values, sources)  # a sampled road: as long as the road lasts
     except ConfigurationError as exc:
@@ -140,8 +189,13 @@ def cmd_run_vehicle(args) -> int:
     except ConfigurationError as exc:
         settings = {}
         problems.append(str(exc))
-    plant = {k.removeprefix("plant."): v for k, v in settings.items() if k.startswith("plant.")}
-    controller = {k: v for k, v in settings.items() if not k.startswith("plant.")}
+    setting_sources = {"controller": dict.fromkeys(controller, f"--from {args.from_file}"),
+                       "plant": dict.fromkeys(plant, f"--from {args.from_file}")}
+    for name, value in settings.items():
+        group, target = ("plant", plant) if name.startswith("plant.") else \
+            ("controller", controller)
+        target[name.removeprefix("plant.")] = value
+        setting_sources[group][name.removeprefix("plant.")] = "--set"
     problems += RunPoint(controller=values["controller"], delay=values["delay"],
                          parameters=tuple(controller.items())).controller_problems()
     grid = {k: values[k] for k in ("speed", "stop_time", "step", "seed", "lateral_offset")}
@@ -161,12 +215,14 @@ def cmd_run_vehicle(args) -> int:
         raise SettingsError(list(dict.fromkeys(problems)), "The vehicle run's settings")
     started, wall = datetime.now(UTC), time.perf_counter()
     model = fmu_of(values["controller"])
-    fmus = {VEHICLE_FMU: vehicle_fmu(args.fmu_dir, out, args.fmus)}
+    fmus = {VEHICLE_FMU: vehicle_fmu(args.fmu_dir, out, args.fmus, args.fmi)}
     if model:
         fmus.update(fmu_paths(args.fmu_dir, out, (model,), args.fmus, args.fmi))
     out.mkdir(parents=True, exist_ok=True)
-    record = run_record(values, sources, {"controller": _corner_parameters(values, controller),
-                                          "plant": _plant_parameters(plant)},
+    parameters = {"controller": _corner_parameters(values, controller,
+                                                   setting_sources["controller"]),
+                  "plant": _plant_parameters(plant, setting_sources["plant"])}
+    record = run_record(values, sources, parameters,
                         fmus, _road_record(values, experiment.road), started)
     envelope = None
 

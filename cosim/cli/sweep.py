@@ -33,7 +33,6 @@ from cosim.cli.common import (
 from cosim.cli.run_vehicle import vehicle_fmu
 from cosim.cli.settings import parse_sweep_values, parse_value, split_assignment
 from cosim.engine.results import json_ready
-from cosim.errors import ConfigurationError
 from cosim.sweep.checks import required_fmus, validate
 from cosim.sweep.execute import run_sweep
 from cosim.sweep.kinds import FULL_VEHICLE, RUN_KINDS
@@ -181,11 +180,8 @@ def sweep_fmus(spec: SweepSpec, args, out: Path) -> dict:
     names = required_fmus(spec)
     if spec.kind is not FULL_VEHICLE:
         return fmu_paths(args.fmu_dir, out, names, args.fmus, args.fmi)
-    if args.fmi != "2":
-        raise ConfigurationError(f"--fmi {args.fmi} is not available with --vehicle full: the "
-                                 f"vehicle's FMU is an FMI 2.0 FMU.")
     controllers = [n for n in names if n != FULL_VEHICLE.plant_fmu]
-    fmus = {FULL_VEHICLE.plant_fmu: vehicle_fmu(args.fmu_dir, out, args.fmus)}
+    fmus = {FULL_VEHICLE.plant_fmu: vehicle_fmu(args.fmu_dir, out, args.fmus, args.fmi)}
     if controllers:
         fmus.update(fmu_paths(args.fmu_dir, out, controllers, args.fmus, args.fmi))
     return fmus

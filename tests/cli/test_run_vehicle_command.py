@@ -1,8 +1,8 @@
 """``cosim run --vehicle full`` (cosim/cli/run_vehicle.py): the full vehicle from the
 options of ``cosim run``: its result files in every format, ``metrics.json`` (the body's
 ISO 2631-1 comfort, each corner's quarter-car metrics, the set-up), ``run.png``; Ctrl-C
-keeps what ran; the options it does not carry are refused, each named, before anything is
-built or written."""
+keeps what ran; ``--from`` repeats a run; ``--fmi 3`` runs the FMI 3.0 variants; bad
+settings are refused, each named, before anything is built or written."""
 
 from __future__ import annotations
 
@@ -164,15 +164,14 @@ def test_an_interrupted_vehicle_run_keeps_its_rows_and_says_so(tmp_path, vehicle
     assert (out / "run.png").is_file()
 
 
-def test_a_vehicle_run_refuses_what_it_does_not_carry(tmp_path, capsys):
+def test_a_vehicle_run_refuses_bad_settings_each_named(tmp_path, capsys):
     out = tmp_path / "out"
-    status = main(["run", "--vehicle", "full", "--from", "metrics.json", "--fmi", "3",
-                   "--fmus", "native", "--road", "no-such-road", "--set", "Gamma=-1", "--set",
-                   "plant.m_bodyy=1", "--out", str(out)])
+    status = main(["run", "--vehicle", "full", "--from", "metrics.json", "--road",
+                   "no-such-road", "--set", "Gamma=-1", "--set", "plant.m_bodyy=1", "--out",
+                   str(out)])
     assert status == 2
     err = capsys.readouterr().err
-    for part in ("--from is not available", "--fmi 3 is not available", "no-such-road",
-                 "Gamma"):
+    for part in ("--from metrics.json: not a metrics.json", "no-such-road", "Gamma"):
         assert part in err, err
     assert not out.exists()
     status = main(["run", "--vehicle", "full", "--set", "plant.m_bodyy=1", "--format", "npz",
@@ -205,3 +204,77 @@ def test_a_vehicle_run_past_its_sampled_road_holds_each_wheels_last_height(tmp_p
         assert np.all(held == held[0]) and np.any(z[rows["time"] < 0.7] != held[0]), corner
     settings = json.loads((out / "metrics.json").read_text())["settings"]
     assert settings["road_past_end"] == {"value": "hold", "source": "option"}
+
+
+def test_a_vehicle_run_repeated_from_its_metrics_json_is_bitwise_identical(tmp_path,
+                                                                          vehicle_dir):
+    first = tmp_path / "first"
+    assert main(["run", "--vehicle", "full", "--fmu-dir", str(vehicle_dir), "--road",
+                 "iso8608-C", "--speed", "15", "--seed", "4", "--stop-time", "0.4",
+                 "--delay", "0.02", "--set", "Gamma=80", "--set", "plant.heave_0=0.02",
+                 "--no-plot", "-q", "--out", str(first)]) == 0
+    again = tmp_path / "again"  # no --vehicle: the recorded run's model
+    assert main(["run", "--from", str(first / "metrics.json"), "--fmu-dir", str(vehicle_dir),
+                 "-q", "--out", str(again)]) == 0
+    assert (again / "result.csv").read_bytes() == (first / "result.csv").read_bytes()
+    one, two = (json.loads((d / "metrics.json").read_text()) for d in (first, again))
+    assert two["settings"]["road"] == {"value": "iso8608-C",
+                                       "source": f"--from {first / 'metrics.json'}"}
+    assert two["settings"]["vehicle"]["value"] == "full"
+    assert two["body"] == one["body"]
+    corner = two["parameters"]["controller"]["rl"]
+    assert corner["Gamma"] == {"value": 80.0, "source": f"--from {first / 'metrics.json'}"}
+    assert corner["L"]["source"] == "default"
+    assert two["parameters"]["plant"]["heave_0"]["value"] == 0.02
+    # An option beside --from acts, and what follows it follows it again.
+    other = tmp_path / "other"
+    assert main(["run", "--from", str(first / "metrics.json"), "--fmu-dir", str(vehicle_dir),
+                 "--delay", "0.01", "--set", "plant.heave_0=0", "-q", "--out",
+                 str(other)]) == 0
+    three = json.loads((other / "metrics.json").read_text())
+    assert three["settings"]["delay"] == {"value": 0.01, "source": "option"}
+    assert three["parameters"]["controller"]["fr"]["tau_nominal"]["value"] == 0.01
+    assert three["parameters"]["controller"]["fr"]["Gamma"]["value"] == 80.0
+    assert three["parameters"]["plant"]["heave_0"] == {"value": 0.0, "source": "--set"}
+    assert read_csv(other / "result.csv")["heave"][0] == 0.0
+
+
+def test_from_refuses_a_run_of_the_other_model(tmp_path, vehicle_dir, capsys):
+    quarter = tmp_path / "quarter"
+    assert main(["run", "--fmu-dir", str(vehicle_dir), "--stop-time", "0.05", "--no-plot",
+                 "-q", "--out", str(quarter)]) == 0
+    recorded = str(quarter / "metrics.json")
+    assert main(["run", "--vehicle", "full", "--from", recorded, "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "it records a quarter-car run" in capsys.readouterr().err
+    car = tmp_path / "car"
+    assert main(["run", "--vehicle", "full", "--fmu-dir", str(vehicle_dir), "--stop-time",
+                 "0.05", "--no-plot", "-q", "--out", str(car)]) == 0
+    assert main(["run", "--vehicle", "quarter", "--from", str(car / "metrics.json"), "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "it records a --vehicle full run" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_fmi3_vehicle_runs_as_the_fmi2_one(tmp_path, vehicle_dir, native3_fmus):
+    """``--fmi 3``: the FMI 3.0 vehicle plant and controllers (from the same C cores through
+    the FMI 3.0 wrapper) give the FMI 2.0 run's rows bit for bit."""
+    fmi3 = tmp_path / "prebuilt" / "native-fmi3"
+    fmi3.mkdir(parents=True)
+    (fmi3 / "SuspensionController.fmu").symlink_to(native3_fmus["SuspensionController"])
+    build_vehicle_fmu(fmi3, flavour="native", fmi=3)
+    runs = {}
+    for fmi, folder in (("2", vehicle_dir), ("3", fmi3.parent)):
+        runs[fmi] = tmp_path / f"fmi{fmi}"
+        assert main(["run", "--vehicle", "full", "--fmu-dir", str(folder), "--fmus", "native",
+                     "--fmi", fmi, "--road", "iso8608-C", "--speed", "15", "--stop-time",
+                     "0.5", "--delay", "0.02", "--no-plot", "-q", "--out",
+                     str(runs[fmi])]) == 0
+    two, three = (read_csv(runs[f] / "result.csv") for f in ("2", "3"))
+    assert list(two) == list(three)
+    for name in two:
+        np.testing.assert_array_equal(three[name], two[name], err_msg=name)
+    fmus = json.loads((runs["3"] / "metrics.json").read_text())["provenance"]["fmus"]
+    assert "native-fmi3" in fmus["VehicleRidePlant"]["path"]
+    assert main(["run", "--vehicle", "full", "--fmu-dir", str(vehicle_dir), "--fmus", "native",
+                 "--fmi", "3", "--out", str(tmp_path / "o")]) == 2

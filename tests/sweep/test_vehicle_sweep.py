@@ -105,7 +105,7 @@ def test_the_command_line_vehicle_overrides_the_file(tmp_path):
     assert cmd_sweep(args) == 0
     args = _parse(["sweep", str(path), "--vehicle", "full", "--fmi", "3", "--out",
                    str(tmp_path / "out")])
-    with pytest.raises(ConfigurationError, match="--fmi 3 is not available with --vehicle full"):
+    with pytest.raises(ConfigurationError, match="--fmi 3 needs --fmus native"):
         cmd_sweep(args)
     assert not (tmp_path / "out" / "runs.csv").exists()
 
