@@ -10,16 +10,24 @@ from cosim.build.native import (
     FMI2_PLATFORMS,
     PLATFORM,
     build_native_all,
+    build_native_fmu,
     native_supported,
     select_platforms,
 )
-from cosim.build.native_fmi3 import FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all
+from cosim.build.native_fmi3 import (
+    FMI3_PLATFORMS,
+    HOST_PLATFORM3,
+    build_native3_all,
+    build_native3_fmu,
+)
+from cosim.build.vehicle import VEHICLE_NATIVE, build_vehicle_fmu
 from cosim.cli.common import EXIT_OK, check_writable, subcommand_parser
 from cosim.errors import ConfigurationError
 
 HELP = "build the project's FMUs from source"
 DESCRIPTION = """\
-Build the project's FMUs from source: plant, controller, road player and input delay.
+Build the project's FMUs from source: plant, controller, baseline controller, road player
+and input delay; with --vehicle full the full-vehicle plant (VehicleRidePlant) as well.
 
 Each Python FMU is made a safe guest in another tool's process (its modules under a name of
 its own, pythonfmu's exit handler patched; see docs/using-the-controller-fmu.md). The native
@@ -33,7 +41,8 @@ EXAMPLES = """\
   cosim build --fmus native    only the native FMUs, into build/fmus/native
   cosim build --fmus native --platforms all           linux64, win64 and darwin64 binaries
   cosim build --fmus native --fmi 3 --platforms all   FMI 3.0, into build/fmus/native-fmi3
-  cosim build --out fmus && cosim run --fmu-dir fmus"""
+  cosim build --out fmus && cosim run --fmu-dir fmus
+  cosim build --vehicle full   the full-vehicle plant too (cosim run --vehicle full)"""
 
 FLAVOURS = ("python", "native", "both")
 
@@ -52,6 +61,9 @@ def add_parser(subparsers):
                         "(default: the running platform)")
     p.add_argument("--fmi", choices=("2", "3"), default="2",
                    help="FMI version of the native FMUs; 3 writes DIR/native-fmi3 (default: 2)")
+    p.add_argument("--vehicle", choices=("quarter", "full"), default="quarter",
+                   help="full: build the full-vehicle plant VehicleRidePlant as well, in "
+                        "each flavour, FMI version and platform asked for (default: quarter)")
     return cmd_build
 
 
@@ -65,28 +77,36 @@ def cmd_build(args) -> int:
             print(f"cosim build: {why} Building the Python flavour only.")
     elif flavour != "python" and why is not None:
         raise ConfigurationError(f"--fmus {flavour}: {why}")
+    vehicle = getattr(args, "vehicle", "quarter") == "full"
     if flavour in ("python", "both"):
         for name, path in build_all(args.out).items():
             print(f"{name}: {path}")
+        if vehicle:
+            print(f"VehicleRidePlant: {build_vehicle_fmu(args.out)}")
     if flavour == "python" and (args.platforms is not None or args.fmi != "2"):
         raise ConfigurationError("--platforms and --fmi concern the native FMUs; "
                                  "--fmus python builds none.")
     if flavour in ("native", "both"):
-        _build_native(Path(args.out), args.fmi, args.platforms)
+        _build_native(Path(args.out), args.fmi, args.platforms, vehicle)
     return EXIT_OK
 
 
-def _build_native(out: Path, fmi: str, request: str | None) -> None:
+def _build_native(out: Path, fmi: str, request: str | None, vehicle: bool) -> None:
     if fmi == "3":
-        table, host, build, folder = FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all, \
-            "native-fmi3"
+        table, host, build, one, folder = FMI3_PLATFORMS, HOST_PLATFORM3, build_native3_all, \
+            build_native3_fmu, "native-fmi3"
     else:
-        table, host, build, folder = FMI2_PLATFORMS, PLATFORM, build_native_all, "native"
+        table, host, build, one, folder = FMI2_PLATFORMS, PLATFORM, build_native_all, \
+            build_native_fmu, "native"
     platforms, left_out = select_platforms(request, table, host)
     if left_out:
         print(f"cosim build: the ziglang package (extra native-cross) is not installed: "
               f"built {', '.join(platforms) or 'nothing'}, left out {', '.join(left_out)}.")
     if not platforms:
         return
-    for name, path in build(out / folder, platforms=platforms).items():
+    built = build(out / folder, platforms=platforms)
+    if vehicle:
+        built[VEHICLE_NATIVE.model_identifier] = one(VEHICLE_NATIVE, out / folder,
+                                                     platforms=platforms)
+    for name, path in built.items():
         print(f"{name} (native, FMI {fmi}, {', '.join(platforms)}): {path}")

@@ -120,18 +120,18 @@ def vehicle_fmu(fmu_dir, out: Path, flavour: str | None, fmi: str = "2") -> Path
         path = Path(fmu_dir) / "native-fmi3" / f"{VEHICLE_FMU}.fmu"
         if not path.is_file():
             raise ConfigurationError(f"Prebuilt FMU not found: {path}; build it with "
-                                     f"cosim.build.vehicle.build_vehicle_fmu("
-                                     f"'{path.parent}', flavour='native', fmi=3).")
+                                     f"cosim build --vehicle full --fmus native --fmi 3 "
+                                     f"--out {fmu_dir}.")
         return path
     if fmu_dir is not None:
         native = Path(fmu_dir) / "native" / f"{VEHICLE_FMU}.fmu"
         use_native = flavour == "native" or (flavour is None and native.is_file())
         path = native if use_native else Path(fmu_dir) / f"{VEHICLE_FMU}.fmu"
         if not path.is_file():
-            how = ", flavour='native'" if use_native else ""
+            how = "native" if use_native else "python"
             raise ConfigurationError(f"Prebuilt FMU not found: {path}; build it with "
-                                     f"cosim.build.vehicle.build_vehicle_fmu("
-                                     f"'{path.parent}'{how}).")
+                                     f"cosim build --vehicle full --fmus {how} --out "
+                                     f"{fmu_dir}.")
         return path
     why = native_supported() if flavour != "python" else "--fmus python"
     if flavour == "native" and why:

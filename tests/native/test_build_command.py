@@ -25,6 +25,24 @@ def test_native_only_goes_into_dir_native(tmp_path):
     assert not list((tmp_path / "fmus").glob("*.fmu"))
 
 
+@pytest.mark.integration
+def test_vehicle_full_builds_the_vehicle_plant_too_and_a_run_finds_it(tmp_path, capsys):
+    if native.native_supported():
+        pytest.skip(native.native_supported())
+    fmus = tmp_path / "fmus"
+    assert main(["build", "--vehicle", "full", "--fmus", "native", "--fmi", "3", "--out",
+                 str(fmus)]) == 0
+    assert "VehicleRidePlant (native, FMI 3, x86_64-linux)" in capsys.readouterr().out
+    assert sorted(p.name for p in (fmus / "native-fmi3").iterdir()) == [
+        f"{name}.fmu" for name in sorted([*native.NATIVE_MODELS, "VehicleRidePlant"])]
+    assert main(["run", "--vehicle", "full", "--fmu-dir", str(fmus), "--fmus", "native",
+                 "--fmi", "3", "--stop-time", "0.05", "--no-plot", "-q", "--out",
+                 str(tmp_path / "run")]) == 0
+    assert main(["run", "--vehicle", "full", "--fmu-dir", str(fmus), "--fmus", "native",
+                 "--out", str(tmp_path / "run2")]) == 2  # no FMI 2.0 vehicle was built
+    assert "cosim build --vehicle full --fmus native" in capsys.readouterr().err
+
+
 @pytest.fixture
 def no_compiler(monkeypatch):
     monkeypatch.setattr(native, "find_compiler", lambda: None)
