@@ -18,6 +18,7 @@ from pathlib import Path
 
 from cosim.build.fmus import _source, build_script
 from cosim.build.native import NativeModel, build_native_fmu
+from cosim.build.native_fmi3 import build_native3_fmu
 from cosim.errors import ConfigurationError
 
 __all__ = ["VEHICLE_NATIVE", "VEHICLE_SOURCES", "build_vehicle_fmu"]
@@ -54,8 +55,6 @@ def build_vehicle_fmu(out_dir: str | Path | None = None, flavour: str = "python"
         raise ConfigurationError(f"fmi = {fmi!r}: the vehicle FMU is FMI 2 in both flavours "
                                  f"or FMI 3 in the native one (flavour = {flavour!r}).")
     if fmi == 3:
-        from cosim.build.native_fmi3 import build_native3_fmu
-
         return build_native3_fmu(VEHICLE_NATIVE, out_dir or "build/fmus/native-fmi3",
                                  extra_flags=extra_flags)
     out_dir = FLAVOURS[flavour] if out_dir is None else out_dir

@@ -26,10 +26,10 @@ from cosim.errors import ConfigurationError
 
 HELP = "build the project's FMUs from source"
 DESCRIPTION = """\
-Build the project's FMUs from source: plant, controller, baseline controller, road player
-and input delay; with --vehicle full the full-vehicle plant (VehicleRidePlant) as well.
+Build the project's FMUs from source.
 
-Each Python FMU is made a safe guest in another tool's process (its modules under a name of
+The plant, controller, baseline controller, road player and input delay; with --vehicle
+full the full-vehicle plant (VehicleRidePlant) as well. Each Python FMU is made a safe guest in another tool's process (its modules under a name of
 its own, pythonfmu's exit handler patched; see docs/using-the-controller-fmu.md). The native
 FMUs (the models in C99, needing nothing but libc and libm) go into DIR/native/ under the
 same file names; they need a C compiler (cc, or the ziglang package). --fmi 3 builds their
