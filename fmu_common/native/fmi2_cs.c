@@ -240,6 +240,21 @@ static int check_references(const FmuInstance *inst, const char *function,
     return 0;
 }
 
+/* 1 if every vr is a variable whose inst->real_access has the bit `access` (and the
+ * arrays are not NULL): fmi2SetReal's check in one table look-up per reference (no
+ * walk through the variable table); 0 otherwise, and check_references then says which
+ * reference is wrong. */
+static int real_references(const FmuInstance *inst, const fmi2ValueReference vr[],
+                           size_t nvr, const void *values, unsigned access) {
+    const unsigned char *allowed = inst->real_access;
+    const size_t n = FMU_MODEL.n_variables;
+    size_t i;
+    if (nvr > 0 && (vr == NULL || values == NULL)) return 0;
+    for (i = 0; i < nvr; ++i)
+        if (vr[i] >= n || !(allowed[vr[i]] & access)) return 0;
+    return 1;
+}
+
 #define GET_VALUES(FIELD, TYPE, CAST)                                                    \
     size_t i;                                                                            \
     FmuInstance *inst = guard(c, F_GET);                                                 \
@@ -257,9 +272,33 @@ static int check_references(const FmuInstance *inst, const char *function,
     return fmi2OK
 
 /* fmi2Get<Type>: fmi2OK; fmi2Error for a phase before initialization mode, a NULL array,
- * an unknown value reference or one of another type. */
+ * an unknown value reference or one of another type. fmi2GetReal checks and copies in one
+ * pass over vr with one look-up in inst->real_access each, so on fmi2Error some of value[]
+ * may have been written (FMI 2.0 leaves them undefined then). */
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       fmi2Real value[]) { GET_VALUES(real, FMU_REAL, ); }
+                       fmi2Real value[]) {
+    const unsigned char *allowed;
+    const FmuValue *values;
+    size_t i;
+    FmuInstance *inst = guard(c, F_GET);
+    if (inst == NULL) return fmi2Error;
+    allowed = inst->real_access;
+    values = inst->values;
+    if (nvr > 0 && (vr == NULL || value == NULL)) i = 0;
+    else
+        for (i = 0; i < nvr; ++i) { /* the check and the copy in one pass */
+            const fmi2ValueReference r = vr[i];
+            if (r >= FMU_MODEL.n_variables || !(allowed[r] & FMU_REAL_GET)) break;
+            value[i] = values[r].real;
+        }
+    if (i == nvr) return fmi2OK;
+    /* a bad reference or array: check_references says which (value[] may be written) */
+    if (check_references(inst, GUARDS[F_GET].name, vr, nvr, value, FMU_REAL, 0))
+        return fmi2Error;
+    for (i = 0; i < nvr; ++i) value[i] = values[vr[i]].real;
+    return fmi2OK;
+}
+
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) { GET_VALUES(integer, FMU_INTEGER, ); }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -271,7 +310,18 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
  * after stepping, a NULL array, an unknown reference, one of another type, an output, or a
  * parameter after initialization. A non-finite Real is stored: doStep discards it. */
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
-                       const fmi2Real value[]) { SET_VALUES(real, FMU_REAL, ); }
+                       const fmi2Real value[]) {
+    size_t i;
+    FmuInstance *inst = guard(c, F_SET);
+    if (inst == NULL) return fmi2Error;
+    if (!real_references(inst, vr, nvr, value, inst->phase == PHASE_STEPPING
+                                                   ? FMU_REAL_SET_STEPPING : FMU_REAL_SET)) {
+        if (check_references(inst, GUARDS[F_SET].name, vr, nvr, value, FMU_REAL, 1))
+            return fmi2Error;
+    }
+    for (i = 0; i < nvr; ++i) inst->values[vr[i]].real = value[i];
+    return fmi2OK;
+}
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) { SET_VALUES(integer, FMU_INTEGER, ); }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
@@ -342,18 +392,27 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->name = fmu_strdup(instanceName);
     inst->resources = resource_path(fmuResourceLocation);
     inst->real_inputs = (size_t *)calloc(FMU_MODEL.n_variables + 1, sizeof(size_t));
-    if (inst->name == NULL || inst->real_inputs == NULL || start_values(inst) != 0) {
+    inst->real_access = (unsigned char *)calloc(FMU_MODEL.n_variables + 1, 1);
+    if (inst->name == NULL || inst->real_inputs == NULL || inst->real_access == NULL ||
+        start_values(inst) != 0) {
         fmu_log(&probe, fmi2Error, "fmi2Instantiate: no memory.");
+        free(inst->real_access);
         free(inst->real_inputs);
         free(inst->resources);
         free(inst->name);
         free(inst);
         return NULL;
     }
-    for (i = 0; i < FMU_MODEL.n_variables; ++i)
-        if (FMU_MODEL.variables[i].type == FMU_REAL &&
-            FMU_MODEL.variables[i].causality == FMU_INPUT)
+    for (i = 0; i < FMU_MODEL.n_variables; ++i) {
+        const FmuVariable *v = &FMU_MODEL.variables[i];
+        if (v->type != FMU_REAL) continue;
+        inst->real_access[i] = FMU_REAL_GET;
+        if (v->causality != FMU_OUTPUT) inst->real_access[i] |= FMU_REAL_SET;
+        if (v->causality == FMU_INPUT) {
+            inst->real_access[i] |= FMU_REAL_SET_STEPPING;
             inst->real_inputs[inst->n_real_inputs++] = i;
+        }
+    }
     return inst;
 }
 
@@ -368,6 +427,7 @@ void fmi2FreeInstance(fmi2Component c) {
     if (inst == NULL) return;
     drop_core(inst);
     free_values(inst);
+    free(inst->real_access);
     free(inst->real_inputs);
     free(inst->resources);
     free(inst->name);

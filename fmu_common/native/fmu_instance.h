@@ -20,6 +20,10 @@ typedef enum {
     PHASE_ERROR = 32       /* after a refused exitInitializationMode */
 } FmuPhase;
 
+/* The bits of FmuInstance.real_access: a Real; a Real that may be set before stepping (not
+ * an output); a Real that may be set while stepping (an input). */
+enum { FMU_REAL_GET = 1, FMU_REAL_SET = 2, FMU_REAL_SET_STEPPING = 4 };
+
 /* Longest log message passed to the host (the Python flavour's MAX_LOG_MESSAGE and some). */
 #define FMU_MESSAGE_SIZE 4096
 
@@ -37,6 +41,9 @@ typedef struct FmuInstance {
     double last_successful; /* end of the last step taken */
     size_t *real_inputs;    /* value references of the Real inputs */
     size_t n_real_inputs;
+    /* By value reference: FMU_REAL_GET, _SET, _SET_STEPPING, what fmi2GetReal and
+     * fmi2SetReal may do with the variable (fmi2_cs.c's lookup-free fast path). */
+    unsigned char *real_access;
     char message[FMU_MESSAGE_SIZE]; /* reports of the model joined into one message */
 } FmuInstance;
 

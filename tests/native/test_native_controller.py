@@ -137,3 +137,25 @@ def test_integer_boolean_and_string_parameters_are_set_and_read_by_type(controll
     controller.fmu.setInteger([vr["coupling_delay_steps"]], [-1])
     assert controller.status("exitInitializationMode") == FMI_ERROR
     assert "coupling_delay_steps" in controller.errors()[-1]
+
+
+def test_real_get_and_set_refuse_each_bad_reference_with_its_name(controller):
+    """fmi2GetReal and fmi2SetReal check every reference with one table look-up: an
+    unknown reference, one of another type, an output set, a parameter set while stepping
+    are fmi2Error with the message naming it; nothing is set then."""
+    vr = controller.vr
+    assert controller.start() == FMI_OK
+    _drive(controller, 0, 3, seed=6)
+    sensors = [vr[s] for s in SENSORS]
+    unknown = max(vr.values()) + 1
+    assert controller.status("getReal", [vr["S"], unknown]) == FMI_ERROR
+    assert f"value reference {unknown} is not a variable" in controller.errors()[-1]
+    assert controller.status("getReal", [vr["coupling_delay_steps"]]) == FMI_ERROR
+    assert "is a Integer, not a Real" in controller.errors()[-1]
+    assert controller.status("setReal", sensors + [vr["S"]], [0.5, 0.5, 0.5, 1.0]) == FMI_ERROR
+    assert "S (value reference" in controller.errors()[-1] and "output" in controller.errors()[-1]
+    assert controller.status("setReal", [vr["Gamma"]], [1.0]) == FMI_ERROR
+    assert "fixed parameter" in controller.errors()[-1]
+    assert controller.fmu.getReal(sensors) != [0.5, 0.5, 0.5]  # the refused set set nothing
+    assert controller.status("setReal", sensors, [0.01, 0.1, 1.0]) == FMI_OK
+    assert controller.fmu.getReal(sensors + sensors[:1]) == [0.01, 0.1, 1.0, 0.01]
