@@ -22,11 +22,18 @@
  * whole matrix. */
 
 #if KERNEL_VECTORS
-/* The AVX2 copy: two rows i, i + 1 (i even) in one pass over x and y, in explicit vectors
- * of four doubles (lane q holds the partial sum q of each row, as s0..s3 below). y[j]
- * takes row i's term, then row i + 1's, as one row after the other would; both rows have
- * the same whole fours below i (i + 1 is odd): the same operations in the same order as
- * the portable copy, only fewer loads and stores. */
+/* Four doubles all x. */
+#define CTL_BROADCAST(x) {(x), (x), (x), (x)}
+/* The sum of a row's partial sums, (s0 + s1) + (s2 + s3), with its tail already in s0. */
+#define CTL_ROW_SUM(s0, v) (((s0) + (v)[1]) + ((v)[2] + (v)[3]))
+
+/* The AVX2 copy: four rows i .. i + 3 (i a multiple of 4) in one pass over x and y, in
+ * explicit vectors of four doubles (lane q holds the partial sum q of each row, as s0..s3
+ * below). y[j] takes row i's term, then row i + 1's, i + 2's and i + 3's, as one row after
+ * the other would; the four rows have the same whole fours below i, and their last terms
+ * (the 4 x 4 block on the diagonal) are taken row after row as the portable copy takes
+ * them: the same operations in the same order, only fewer loads and stores. The last
+ * m mod 4 rows go one at a time. */
 KERNEL_TARGET static void KERNEL(symmetric_times)(const double *restrict b, size_t ld,
                                                   size_t m, const double *restrict x,
                                                   double *restrict y)
@@ -34,36 +41,48 @@ KERNEL_TARGET static void KERNEL(symmetric_times)(const double *restrict b, size
     size_t i, j;
     for (i = 0; i < m; ++i)
         y[i] = 0.0;
-    for (i = 0; i + 1 < m; i += 2) {
-        const double *restrict ra = b + i * ld, *restrict rb = ra + ld;
-        const double xa = x[i], xb = x[i + 1];
-        const CtlVector va = {xa, xa, xa, xa}, vb = {xb, xb, xb, xb};
-        CtlVector sa = {0.0, 0.0, 0.0, 0.0}, sb = {0.0, 0.0, 0.0, 0.0};
-        double a0, b0;
-        for (j = 0; j + 3 < i; j += 4) {
-            const CtlVector A = *(const CtlVector *)(ra + j), B = *(const CtlVector *)(rb + j),
-                            X = *(const CtlVector *)(x + j);
-            sa += A * X;
-            sb += B * X;
-            *(CtlVector *)(y + j) = (*(CtlVector *)(y + j) + A * va) + B * vb;
+    for (i = 0; i + 3 < m; i += 4) {
+        const double *restrict r0 = b + i * ld, *restrict r1 = r0 + ld,
+                               *restrict r2 = r1 + ld, *restrict r3 = r2 + ld;
+        const double x0 = x[i], x1 = x[i + 1], x2 = x[i + 2], x3 = x[i + 3];
+        const CtlVector v0 = CTL_BROADCAST(x0), v1 = CTL_BROADCAST(x1),
+                        v2 = CTL_BROADCAST(x2), v3 = CTL_BROADCAST(x3);
+        CtlVector s0 = CTL_BROADCAST(0.0), s1 = s0, s2 = s0, s3 = s0;
+        double t1, t2, t3;
+        for (j = 0; j < i; j += 4) {
+            const CtlVector X = *(const CtlVector *)(x + j),
+                            A0 = *(const CtlVector *)(r0 + j),
+                            A1 = *(const CtlVector *)(r1 + j),
+                            A2 = *(const CtlVector *)(r2 + j),
+                            A3 = *(const CtlVector *)(r3 + j);
+            s0 += A0 * X;
+            s1 += A1 * X;
+            s2 += A2 * X;
+            s3 += A3 * X;
+            *(CtlVector *)(y + j) =
+                (((*(CtlVector *)(y + j) + A0 * v0) + A1 * v1) + A2 * v2) + A3 * v3;
         }
-        a0 = sa[0];
-        b0 = sb[0];
-        for (; j < i; ++j) {
-            a0 += ra[j] * x[j];
-            b0 += rb[j] * x[j];
-            y[j] = (y[j] + ra[j] * xa) + rb[j] * xb;
-        }
-        y[i] += ((a0 + sa[1]) + (sa[2] + sa[3])) + ra[i] * xa; /* row i is complete */
-        b0 += rb[i] * x[i];                                    /* row i + 1's last term */
-        y[i] += rb[i] * xb;
-        y[i + 1] += ((b0 + sb[1]) + (sb[2] + sb[3])) + rb[i + 1] * xb;
+        /* the diagonal block, row after row: row r's terms j = i .. i + r - 1, then its
+         * sum and diagonal term into y[i + r] */
+        y[i] += CTL_ROW_SUM(s0[0], s0) + r0[i] * x0;
+        t1 = s1[0] + r1[i] * x[i];
+        y[i] += r1[i] * x1;
+        y[i + 1] += CTL_ROW_SUM(t1, s1) + r1[i + 1] * x1;
+        t2 = (s2[0] + r2[i] * x[i]) + r2[i + 1] * x[i + 1];
+        y[i] += r2[i] * x2;
+        y[i + 1] += r2[i + 1] * x2;
+        y[i + 2] += CTL_ROW_SUM(t2, s2) + r2[i + 2] * x2;
+        t3 = ((s3[0] + r3[i] * x[i]) + r3[i + 1] * x[i + 1]) + r3[i + 2] * x[i + 2];
+        y[i] += r3[i] * x3;
+        y[i + 1] += r3[i + 1] * x3;
+        y[i + 2] += r3[i + 2] * x3;
+        y[i + 3] += CTL_ROW_SUM(t3, s3) + r3[i + 3] * x3;
     }
-    if (i < m) { /* the last row of an odd m, alone */
+    for (; i < m; ++i) { /* the last m mod 4 rows, one at a time */
         const double *restrict row = b + i * ld;
         const double xi = x[i];
-        const CtlVector vi = {xi, xi, xi, xi};
-        CtlVector s = {0.0, 0.0, 0.0, 0.0};
+        const CtlVector vi = CTL_BROADCAST(xi);
+        CtlVector s = CTL_BROADCAST(0.0);
         double s0;
         for (j = 0; j + 3 < i; j += 4) {
             const CtlVector A = *(const CtlVector *)(row + j), X = *(const CtlVector *)(x + j);
@@ -75,7 +94,7 @@ KERNEL_TARGET static void KERNEL(symmetric_times)(const double *restrict b, size
             s0 += row[j] * x[j];
             y[j] += row[j] * xi;
         }
-        y[i] += ((s0 + s[1]) + (s[2] + s[3])) + row[i] * xi;
+        y[i] += CTL_ROW_SUM(s0, s) + row[i] * xi;
     }
 }
 #else
@@ -115,8 +134,25 @@ KERNEL_TARGET static void KERNEL(symmetric_times)(const double *restrict b, size
 #endif
 
 #if KERNEL_VECTORS
+/* Row r's entry j of b += z z^T: p = b[r][j] + z[r] z[j], stored; its term of row r's sum
+ * into t and its term of y[j] (row r, x[r] = xr). */
+#define CTL_UPDATE(row, zr, xr, j, t)             \
+    do {                                          \
+        const double p_ = (row)[j] + (zr) * z[j]; \
+        (row)[j] = p_;                            \
+        (t) += p_ * x[j];                         \
+        y[j] += p_ * (xr);                        \
+    } while (0)
+/* Row r's diagonal entry updated, and y[r] += its sum (tail in t) + the diagonal term. */
+#define CTL_DIAGONAL(row, r, zr, xr, t, s)                   \
+    do {                                                     \
+        const double d_ = (row)[r] + (zr) * (zr);            \
+        (row)[r] = d_;                                       \
+        y[r] += CTL_ROW_SUM(t, s) + d_ * (xr);               \
+    } while (0)
+
 /* The lower triangle of b += z z^T (m x m, stride ld), and in the same pass y = b x with
- * the new b: the AVX2 copy, two rows at a time as its symmetric_times. */
+ * the new b: the AVX2 copy, four rows at a time as its symmetric_times. */
 KERNEL_TARGET static void KERNEL(rank_one_times)(double *restrict b, size_t ld, size_t m,
                                                  const double *restrict z,
                                                  const double *restrict x,
@@ -125,50 +161,56 @@ KERNEL_TARGET static void KERNEL(rank_one_times)(double *restrict b, size_t ld, 
     size_t i, j;
     for (i = 0; i < m; ++i)
         y[i] = 0.0;
-    for (i = 0; i + 1 < m; i += 2) {
-        double *restrict ra = b + i * ld, *restrict rb = ra + ld;
-        const double za = z[i], zb = z[i + 1], xa = x[i], xb = x[i + 1];
-        const CtlVector vza = {za, za, za, za}, vzb = {zb, zb, zb, zb},
-                        va = {xa, xa, xa, xa}, vb = {xb, xb, xb, xb};
-        CtlVector sa = {0.0, 0.0, 0.0, 0.0}, sb = {0.0, 0.0, 0.0, 0.0};
-        double a0, b0, diagonal, below;
-        for (j = 0; j + 3 < i; j += 4) {
+    for (i = 0; i + 3 < m; i += 4) {
+        double *restrict r0 = b + i * ld, *restrict r1 = r0 + ld, *restrict r2 = r1 + ld,
+                         *restrict r3 = r2 + ld;
+        const double x0 = x[i], x1 = x[i + 1], x2 = x[i + 2], x3 = x[i + 3];
+        const double z0 = z[i], z1 = z[i + 1], z2 = z[i + 2], z3 = z[i + 3];
+        const CtlVector v0 = CTL_BROADCAST(x0), v1 = CTL_BROADCAST(x1),
+                        v2 = CTL_BROADCAST(x2), v3 = CTL_BROADCAST(x3);
+        const CtlVector w0 = CTL_BROADCAST(z0), w1 = CTL_BROADCAST(z1),
+                        w2 = CTL_BROADCAST(z2), w3 = CTL_BROADCAST(z3);
+        CtlVector s0 = CTL_BROADCAST(0.0), s1 = s0, s2 = s0, s3 = s0;
+        double t0, t1, t2, t3;
+        for (j = 0; j < i; j += 4) {
             const CtlVector Z = *(const CtlVector *)(z + j), X = *(const CtlVector *)(x + j);
-            const CtlVector A = *(CtlVector *)(ra + j) + vza * Z,
-                            B = *(CtlVector *)(rb + j) + vzb * Z;
-            *(CtlVector *)(ra + j) = A;
-            *(CtlVector *)(rb + j) = B;
-            sa += A * X;
-            sb += B * X;
-            *(CtlVector *)(y + j) = (*(CtlVector *)(y + j) + A * va) + B * vb;
+            const CtlVector A0 = *(CtlVector *)(r0 + j) + w0 * Z,
+                            A1 = *(CtlVector *)(r1 + j) + w1 * Z,
+                            A2 = *(CtlVector *)(r2 + j) + w2 * Z,
+                            A3 = *(CtlVector *)(r3 + j) + w3 * Z;
+            *(CtlVector *)(r0 + j) = A0;
+            *(CtlVector *)(r1 + j) = A1;
+            *(CtlVector *)(r2 + j) = A2;
+            *(CtlVector *)(r3 + j) = A3;
+            s0 += A0 * X;
+            s1 += A1 * X;
+            s2 += A2 * X;
+            s3 += A3 * X;
+            *(CtlVector *)(y + j) =
+                (((*(CtlVector *)(y + j) + A0 * v0) + A1 * v1) + A2 * v2) + A3 * v3;
         }
-        a0 = sa[0];
-        b0 = sb[0];
-        for (; j < i; ++j) {
-            const double p = ra[j] + za * z[j], q = rb[j] + zb * z[j];
-            ra[j] = p;
-            rb[j] = q;
-            a0 += p * x[j];
-            b0 += q * x[j];
-            y[j] = (y[j] + p * xa) + q * xb;
-        }
-        diagonal = ra[i] + za * za;
-        ra[i] = diagonal;
-        y[i] += ((a0 + sa[1]) + (sa[2] + sa[3])) + diagonal * xa; /* row i is complete */
-        below = rb[i] + zb * z[i];                                /* row i + 1's last term */
-        rb[i] = below;
-        b0 += below * x[i];
-        y[i] += below * xb;
-        diagonal = rb[i + 1] + zb * zb;
-        rb[i + 1] = diagonal;
-        y[i + 1] += ((b0 + sb[1]) + (sb[2] + sb[3])) + diagonal * xb;
+        /* the diagonal block, row after row, as in symmetric_times */
+        t0 = s0[0];
+        CTL_DIAGONAL(r0, i, z0, x0, t0, s0);
+        t1 = s1[0];
+        CTL_UPDATE(r1, z1, x1, i, t1);
+        CTL_DIAGONAL(r1, i + 1, z1, x1, t1, s1);
+        t2 = s2[0];
+        CTL_UPDATE(r2, z2, x2, i, t2);
+        CTL_UPDATE(r2, z2, x2, i + 1, t2);
+        CTL_DIAGONAL(r2, i + 2, z2, x2, t2, s2);
+        t3 = s3[0];
+        CTL_UPDATE(r3, z3, x3, i, t3);
+        CTL_UPDATE(r3, z3, x3, i + 1, t3);
+        CTL_UPDATE(r3, z3, x3, i + 2, t3);
+        CTL_DIAGONAL(r3, i + 3, z3, x3, t3, s3);
     }
-    if (i < m) { /* the last row of an odd m, alone */
+    for (; i < m; ++i) { /* the last m mod 4 rows, one at a time */
         double *restrict row = b + i * ld;
         const double zi = z[i], xi = x[i];
-        const CtlVector vz = {zi, zi, zi, zi}, vi = {xi, xi, xi, xi};
-        CtlVector s = {0.0, 0.0, 0.0, 0.0};
-        double s0, bii;
+        const CtlVector vz = CTL_BROADCAST(zi), vi = CTL_BROADCAST(xi);
+        CtlVector s = CTL_BROADCAST(0.0);
+        double s0;
         for (j = 0; j + 3 < i; j += 4) {
             const CtlVector A = *(CtlVector *)(row + j) + vz * *(const CtlVector *)(z + j);
             *(CtlVector *)(row + j) = A;
@@ -176,17 +218,15 @@ KERNEL_TARGET static void KERNEL(rank_one_times)(double *restrict b, size_t ld, 
             *(CtlVector *)(y + j) += A * vi;
         }
         s0 = s[0];
-        for (; j < i; ++j) {
-            const double bij = row[j] + zi * z[j];
-            row[j] = bij;
-            s0 += bij * x[j];
-            y[j] += bij * xi;
-        }
-        bii = row[i] + zi * zi;
-        row[i] = bii;
-        y[i] += ((s0 + s[1]) + (s[2] + s[3])) + bii * xi;
+        for (; j < i; ++j)
+            CTL_UPDATE(row, zi, xi, j, s0);
+        CTL_DIAGONAL(row, i, zi, xi, s0, s);
     }
 }
+#undef CTL_UPDATE
+#undef CTL_DIAGONAL
+#undef CTL_ROW_SUM
+#undef CTL_BROADCAST
 #else
 /* The lower triangle of b += z z^T (m x m, stride ld), and in the same pass y = b x with
  * the new b, as symmetric_times. */
