@@ -144,11 +144,9 @@ void ctl_estimator_accumulate_midpoint(CtlEstimator *est, const double *Phi_f_be
 {
     const size_t n = est->n;
     double half;
-    size_t i;
     decay_scale(est); /* (28) by the midpoint rule */
     half = 0.5 * sqrt(est->weight / est->scale);
-    for (i = 0; i < n; ++i)
-        est->z[i] = half * Phi_f_before[i] + half * Phi_f[i];
+    ctl_combine2(est->avx2, est->z, half, Phi_f_before, half, Phi_f, n);
     est->z[n] = half * (V + V_before);
     add_rank_one_and_O_B(est);
 }
@@ -163,7 +161,7 @@ static void compute_O_B(CtlEstimator *est)
     }
     est->O_B_ready = 0;
     est->O_scale = est->scale;
-    est->O_norm = est->scale * sqrt(ctl_dot(est->O_B, est->O_B, n));
+    est->O_norm = est->scale * sqrt(ctl_dot_kernel(est->avx2, est->O_B, est->O_B, n));
 }
 
 void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
@@ -183,8 +181,7 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
         ctl_symmetric_times(est->avx2, est->B, est->ld, n, est->O_B, est->HO_B); /* B_H O_B */
         c_O = -h_Gamma * est->L * scale;
         c_HO = -h_Gamma * est->L * scale * scale / guard;
-        for (i = 0; i < n; ++i)
-            increment[i] = c_Phi * Phi[i] + c_O * est->O_B[i] + c_HO * est->HO_B[i];
+        ctl_combine3(est->avx2, increment, c_Phi, Phi, c_O, est->O_B, c_HO, est->HO_B, n);
     } else {
         if (est->law == CTL_LAW_EMOD)
             c_W = -h_Gamma * est->nu * fabs(r);
@@ -197,19 +194,17 @@ void ctl_estimator_update(CtlEstimator *est, const double *Phi, double r)
         double *row = est->inc[est->updates & 1u];
         const double *other = est->inc[(est->updates & 1u) ^ 1u];
         if (est->updates) {
-            for (i = 0; i < n; ++i) {
-                row[i] = increment[i];
-                increment[i] = AB2_NEW * row[i] + AB2_OLD * other[i];
-            }
+            ctl_add_increment(est->avx2, W, increment, row, AB2_NEW, other, AB2_OLD, n);
         } else { /* the first step: Euler */
             memcpy(row, increment, n * sizeof(double));
+            ctl_add_increment(est->avx2, W, increment, NULL, 0.0, NULL, 0.0, n);
         }
         est->updates += 1;
+    } else {
+        ctl_add_increment(est->avx2, W, increment, NULL, 0.0, NULL, 0.0, n);
     }
-    for (i = 0; i < n; ++i)
-        W[i] += increment[i];
     {
-        const double squared_norm = ctl_dot(W, W, n);
+        const double squared_norm = ctl_dot_kernel(est->avx2, W, W, n);
         if (est->W_max < HUGE_VAL && squared_norm > est->W_max * est->W_max) {
             const double factor = est->W_max / sqrt(squared_norm); /* projection P */
             for (i = 0; i < n; ++i)

@@ -307,9 +307,8 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
         Ntilde_f = a * Ntilde_f + b0 * Ntilde + b1 * inst->Ntilde;
         S_f = a * S_f + b0 * S + b1 * inst->S;
         Udot_f = a * Udot_f + inst->b1_held * inst->Udot_applied;
-        for (i = 0; i < n; ++i)
-            inst->Phi_f[i] = a * inst->Phi_f_prev[i] + b1 * inst->Phi_prev[i]
-                             + b0 * inst->Phi[i];
+        ctl_combine3(inst->est.avx2, inst->Phi_f, a, inst->Phi_f_prev, b1, inst->Phi_prev,
+                     b0, inst->Phi, n);
     } else { /* Phi_f stays at its initial 0 */
         memcpy(inst->Phi_f, inst->Phi_f_prev, n * sizeof(double));
     }
@@ -320,7 +319,8 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
     else if (k)
         ctl_estimator_accumulate(&inst->est, inst->Phi_f, V);
 
-    Udot = -m_s * (ctl_dot(inst->est.W, inst->Phi, n) + (p->k_s + 1.0) * r); /* (24) */
+    Udot = -m_s * (ctl_dot_kernel(inst->est.avx2, inst->est.W, inst->Phi, n)
+                   + (p->k_s + 1.0) * r); /* (24) */
     ctl_estimator_update(&inst->est, inst->Phi, r); /* (31)-(32), W_hat to t_k+1 */
     if (k % inst->pe_check_steps == 0)
         ctl_estimator_refresh_lambda_min(&inst->est); /* Remark 5 */

@@ -171,6 +171,16 @@ CTL_INTERNAL void ctl_rank_one_times(int avx2, double *b, size_t ld, size_t m,
  *  (e[0] = 0); p has n doubles of room (a, p aligned, ld a multiple of 4). */
 CTL_INTERNAL void ctl_tridiagonalise(int avx2, double *a, size_t n, size_t ld, double *d,
                                      double *e, double *p);
+/** The elementwise loops of a step (kernels_body.h): y = (a x + b u) + c v; y = a x + b u;
+ *  the Adams-Bashforth step of the increment and W += increment (row NULL: the latter
+ *  alone); ctl_dot's sum. The same results in both copies. */
+CTL_INTERNAL void ctl_combine3(int avx2, double *y, double a, const double *x, double b,
+                               const double *u, double c, const double *v, size_t n);
+CTL_INTERNAL void ctl_combine2(int avx2, double *y, double a, const double *x, double b,
+                               const double *u, size_t n);
+CTL_INTERNAL void ctl_add_increment(int avx2, double *W, double *increment, double *row,
+                                    double a, const double *other, double b, size_t n);
+CTL_INTERNAL double ctl_dot_kernel(int avx2, const double *x, const double *y, size_t n);
 
 /* --- the instance (core.c, state.c) --------------------------------------------------- */
 struct CtlInstance {

@@ -93,3 +93,30 @@ void ctl_tridiagonalise(int avx2, double *a, size_t n, size_t ld, double *d, dou
 {
     DISPATCH(avx2, tridiagonalise, (a, n, ld, d, e, p));
 }
+
+void ctl_combine3(int avx2, double *y, double a, const double *x, double b, const double *u,
+                  double c, const double *v, size_t n)
+{
+    DISPATCH(avx2, combine3, (y, a, x, b, u, c, v, n));
+}
+
+void ctl_combine2(int avx2, double *y, double a, const double *x, double b, const double *u,
+                  size_t n)
+{
+    DISPATCH(avx2, combine2, (y, a, x, b, u, n));
+}
+
+void ctl_add_increment(int avx2, double *W, double *increment, double *row, double a,
+                       const double *other, double b, size_t n)
+{
+    DISPATCH(avx2, add_increment, (W, increment, row, a, other, b, n));
+}
+
+double ctl_dot_kernel(int avx2, const double *x, const double *y, size_t n)
+{
+#if CTL_AVX2_KERNELS
+    return avx2 ? dot_avx2(x, y, n) : dot_portable(x, y, n);
+#else
+    return (void)avx2, dot_portable(x, y, n);
+#endif
+}

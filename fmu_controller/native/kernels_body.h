@@ -1,11 +1,12 @@
 /*
  * kernels_body.h - the loops over the matrices: the products with the lower triangle of
- * the symmetric B (adaptation.c) and the Householder reduction of lambda_min(H) (eigen.c).
+ * the symmetric B (adaptation.c) and the Householder reduction of lambda_min(H) (eigen.c);
+ * and the elementwise loops of a step over the weights (core.c, adaptation.c).
  * Not a header of its own: kernels.c includes it twice, once as portable C and once
  * compiled for AVX2, with KERNEL(name) naming each copy, KERNEL_TARGET its target and
  * KERNEL_VECTORS 1 in the AVX2 copy. There the two products with B are written in GCC's
- * and Clang's vectors of four doubles (CtlVector), two rows of B a pass; the reduction is
- * the same C in both. Either way each copy does the same IEEE operations in the same order
+ * and Clang's vectors of four doubles (CtlVector), four rows of B a pass; the reduction
+ * and the elementwise loops are the same C in both. Either way each copy does the same IEEE operations in the same order
  * (no fused multiply-add: the build has -ffp-contract=off and the target is "avx2", not
  * "fma"), so the results are the same bit for bit
  * (tests/native/test_controller_core_kernels.py).
@@ -338,4 +339,82 @@ KERNEL_TARGET static void KERNEL(tridiagonalise)(double *a, size_t n, size_t ld,
     e[0] = 0.0;
     for (i = 0; i < n; ++i)
         d[i] = a[i * ld + i];
+}
+
+/* The elementwise loops of a step over the n weights (core.c, adaptation.c), in fours so
+ * that the AVX2 copy runs them in vectors of four: the same expressions as the plain loops
+ * they replace, element by element, so the same results. */
+
+/* y[i] = (a x[i] + b u[i]) + c v[i] */
+KERNEL_TARGET static void KERNEL(combine3)(double *restrict y, double a,
+                                           const double *restrict x, double b,
+                                           const double *restrict u, double c,
+                                           const double *restrict v, size_t n)
+{
+    size_t i;
+    for (i = 0; i + 3 < n; i += 4) {
+        y[i] = a * x[i] + b * u[i] + c * v[i];
+        y[i + 1] = a * x[i + 1] + b * u[i + 1] + c * v[i + 1];
+        y[i + 2] = a * x[i + 2] + b * u[i + 2] + c * v[i + 2];
+        y[i + 3] = a * x[i + 3] + b * u[i + 3] + c * v[i + 3];
+    }
+    for (; i < n; ++i)
+        y[i] = a * x[i] + b * u[i] + c * v[i];
+}
+
+/* y[i] = a x[i] + b u[i] */
+KERNEL_TARGET static void KERNEL(combine2)(double *restrict y, double a,
+                                           const double *restrict x, double b,
+                                           const double *restrict u, size_t n)
+{
+    size_t i;
+    for (i = 0; i + 3 < n; i += 4) {
+        y[i] = a * x[i] + b * u[i];
+        y[i + 1] = a * x[i + 1] + b * u[i + 1];
+        y[i + 2] = a * x[i + 2] + b * u[i + 2];
+        y[i + 3] = a * x[i + 3] + b * u[i + 3];
+    }
+    for (; i < n; ++i)
+        y[i] = a * x[i] + b * u[i];
+}
+
+/* The Adams-Bashforth step: row[i] = increment[i], increment[i] = a row[i] + b other[i],
+ * W[i] += increment[i] (with a = 3/2, b = -1/2); W[i] += increment[i] alone if row is
+ * NULL. */
+KERNEL_TARGET static void KERNEL(add_increment)(double *restrict W, double *restrict increment,
+                                                double *restrict row, double a,
+                                                const double *restrict other, double b,
+                                                size_t n)
+{
+    size_t i;
+    if (row != NULL)
+        for (i = 0; i < n; ++i) {
+            row[i] = increment[i];
+            increment[i] = a * row[i] + b * other[i];
+        }
+    for (i = 0; i + 3 < n; i += 4) {
+        W[i] += increment[i];
+        W[i + 1] += increment[i + 1];
+        W[i + 2] += increment[i + 2];
+        W[i + 3] += increment[i + 3];
+    }
+    for (; i < n; ++i)
+        W[i] += increment[i];
+}
+
+/* The sum of x[i] y[i] in four partial sums, as ctl_dot */
+KERNEL_TARGET static double KERNEL(dot)(const double *restrict x, const double *restrict y,
+                                        size_t n)
+{
+    double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+    size_t j;
+    for (j = 0; j + 3 < n; j += 4) {
+        s0 += x[j] * y[j];
+        s1 += x[j + 1] * y[j + 1];
+        s2 += x[j + 2] * y[j + 2];
+        s3 += x[j + 3] * y[j + 3];
+    }
+    for (; j < n; ++j)
+        s0 += x[j] * y[j];
+    return (s0 + s1) + (s2 + s3);
 }
