@@ -103,10 +103,21 @@ void ctl_basis_evaluate(CtlBasis *basis, const double *signals, double *out)
         const size_t m = basis->count[i];
         const double *g = basis->factors + basis->offset[i];
         size_t a = p;
-        while (a-- > 0) {
-            const double left = out[a];
-            for (j = m; j-- > 0;)
-                out[a * m + j] = left * g[j];
+        if (m == 4) { /* the paper's four centres per input: four products side by side */
+            const double g0 = g[0], g1 = g[1], g2 = g[2], g3 = g[3];
+            while (a-- > 0) {
+                const double left = out[a];
+                out[4 * a + 3] = left * g3;
+                out[4 * a + 2] = left * g2;
+                out[4 * a + 1] = left * g1;
+                out[4 * a] = left * g0;
+            }
+        } else {
+            while (a-- > 0) {
+                const double left = out[a];
+                for (j = m; j-- > 0;)
+                    out[a * m + j] = left * g[j];
+            }
         }
         p *= m;
     }

@@ -386,13 +386,34 @@ KERNEL_TARGET static void KERNEL(add_increment)(double *restrict W, double *rest
                                                 const double *restrict other, double b,
                                                 size_t n)
 {
-    size_t i;
-    if (row != NULL)
-        for (i = 0; i < n; ++i) {
+    size_t i = 0;
+    if (row != NULL) {
+        for (; i + 3 < n; i += 4) {
+            const double g0 = increment[i], g1 = increment[i + 1], g2 = increment[i + 2],
+                         g3 = increment[i + 3];
+            const double d0 = a * g0 + b * other[i], d1 = a * g1 + b * other[i + 1],
+                         d2 = a * g2 + b * other[i + 2], d3 = a * g3 + b * other[i + 3];
+            row[i] = g0;
+            row[i + 1] = g1;
+            row[i + 2] = g2;
+            row[i + 3] = g3;
+            increment[i] = d0;
+            increment[i + 1] = d1;
+            increment[i + 2] = d2;
+            increment[i + 3] = d3;
+            W[i] += d0;
+            W[i + 1] += d1;
+            W[i + 2] += d2;
+            W[i + 3] += d3;
+        }
+        for (; i < n; ++i) {
             row[i] = increment[i];
             increment[i] = a * row[i] + b * other[i];
+            W[i] += increment[i];
         }
-    for (i = 0; i + 3 < n; i += 4) {
+        return;
+    }
+    for (; i + 3 < n; i += 4) {
         W[i] += increment[i];
         W[i + 1] += increment[i + 1];
         W[i + 2] += increment[i + 2];
