@@ -271,6 +271,18 @@ static int real_references(const FmuInstance *inst, const fmi2ValueReference vr[
     for (i = 0; i < nvr; ++i) inst->values[vr[i]].FIELD = CAST value[i];                \
     return fmi2OK
 
+/* 1 if vr[i] = vr[0] + i for every i < nvr (nvr >= 1), tested in fours */
+static int consecutive(const fmi2ValueReference vr[], size_t nvr) {
+    const fmi2ValueReference r0 = vr[0];
+    fmi2ValueReference off = 0, i;
+    const fmi2ValueReference n = (fmi2ValueReference)nvr;
+    for (i = 0; i + 3 < n; i += 4)
+        off |= (vr[i] - (r0 + i)) | (vr[i + 1] - (r0 + i + 1)) | (vr[i + 2] - (r0 + i + 2)) |
+               (vr[i + 3] - (r0 + i + 3));
+    for (; i < n; ++i) off |= vr[i] - (r0 + i);
+    return off == 0 && (size_t)n == nvr;
+}
+
 /* fmi2Get<Type>: fmi2OK; fmi2Error for a phase before initialization mode, a NULL array,
  * an unknown value reference or one of another type. fmi2GetReal checks and copies in one
  * pass over vr with one look-up in inst->real_access each, so on fmi2Error some of value[]
@@ -285,7 +297,17 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     allowed = inst->real_access;
     values = inst->values;
     if (nvr > 0 && (vr == NULL || value == NULL)) i = 0;
-    else
+    else if (nvr >= 4 && vr[0] < FMU_MODEL.n_variables && nvr <= inst->real_run[vr[0]] &&
+             consecutive(vr, nvr)) { /* the usual call: a run of Reals, no look-ups */
+        values += vr[0];
+        for (i = 0; i + 3 < nvr; i += 4) {
+            value[i] = values[i].real;
+            value[i + 1] = values[i + 1].real;
+            value[i + 2] = values[i + 2].real;
+            value[i + 3] = values[i + 3].real;
+        }
+        for (; i < nvr; ++i) value[i] = values[i].real;
+    } else
         for (i = 0; i < nvr; ++i) { /* the check and the copy in one pass */
             const fmi2ValueReference r = vr[i];
             if (r >= FMU_MODEL.n_variables || !(allowed[r] & FMU_REAL_GET)) break;
@@ -393,9 +415,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     inst->resources = resource_path(fmuResourceLocation);
     inst->real_inputs = (size_t *)calloc(FMU_MODEL.n_variables + 1, sizeof(size_t));
     inst->real_access = (unsigned char *)calloc(FMU_MODEL.n_variables + 1, 1);
+    inst->real_run = (size_t *)calloc(FMU_MODEL.n_variables + 1, sizeof(size_t));
     if (inst->name == NULL || inst->real_inputs == NULL || inst->real_access == NULL ||
-        start_values(inst) != 0) {
+        inst->real_run == NULL || start_values(inst) != 0) {
         fmu_log(&probe, fmi2Error, "fmi2Instantiate: no memory.");
+        free(inst->real_run);
         free(inst->real_access);
         free(inst->real_inputs);
         free(inst->resources);
@@ -413,6 +437,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             inst->real_inputs[inst->n_real_inputs++] = i;
         }
     }
+    for (i = FMU_MODEL.n_variables; i-- > 0;) /* the Reals from i on, without a gap */
+        inst->real_run[i] = inst->real_access[i] ? inst->real_run[i + 1] + 1 : 0;
     return inst;
 }
 
@@ -427,6 +453,7 @@ void fmi2FreeInstance(fmi2Component c) {
     if (inst == NULL) return;
     drop_core(inst);
     free_values(inst);
+    free(inst->real_run);
     free(inst->real_access);
     free(inst->real_inputs);
     free(inst->resources);

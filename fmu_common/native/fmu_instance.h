@@ -44,6 +44,7 @@ typedef struct FmuInstance {
     /* By value reference: FMU_REAL_GET, _SET, _SET_STEPPING, what fmi2GetReal and
      * fmi2SetReal may do with the variable (fmi2_cs.c's lookup-free fast path). */
     unsigned char *real_access;
+    size_t *real_run; /* by value reference: how many Reals follow from it without a gap */
     char message[FMU_MESSAGE_SIZE]; /* reports of the model joined into one message */
 } FmuInstance;
 

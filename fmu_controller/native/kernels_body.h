@@ -294,6 +294,37 @@ KERNEL_TARGET static void KERNEL(update_row)(double *restrict row, double uj, do
         row[k] -= uj * q[k] + qj * u[k];
 }
 
+/* update_row for rows j and j + 1 of a (stride ld) in one pass over q and u: entries
+ * 0 .. j of both, then row j + 1's entry j + 1; each entry as update_row computes it. */
+KERNEL_TARGET static void KERNEL(update_two_rows)(double *restrict row, size_t ld, double uj,
+                                                  double qj, double uk, double qk,
+                                                  const double *restrict q,
+                                                  const double *restrict u, size_t j)
+{
+    double *restrict next = row + ld;
+    const size_t m = j + 1;
+    size_t k;
+    row = CTL_ALIGNED(row);
+    next = CTL_ALIGNED(next);
+    q = CTL_ALIGNED(q);
+    u = CTL_ALIGNED(u);
+    for (k = 0; k + 3 < m; k += 4) {
+        row[k] -= uj * q[k] + qj * u[k];
+        row[k + 1] -= uj * q[k + 1] + qj * u[k + 1];
+        row[k + 2] -= uj * q[k + 2] + qj * u[k + 2];
+        row[k + 3] -= uj * q[k + 3] + qj * u[k + 3];
+        next[k] -= uk * q[k] + qk * u[k];
+        next[k + 1] -= uk * q[k + 1] + qk * u[k + 1];
+        next[k + 2] -= uk * q[k + 2] + qk * u[k + 2];
+        next[k + 3] -= uk * q[k + 3] + qk * u[k + 3];
+    }
+    for (; k < m; ++k) {
+        row[k] -= uj * q[k] + qj * u[k];
+        next[k] -= uk * q[k] + qk * u[k];
+    }
+    next[m] -= uk * q[m] + qk * u[m];
+}
+
 /* Householder tridiagonalisation of the lower triangle of a (n x n, row-major with the
  * stride ld, a multiple of 4, aligned, destroyed): diagonal d[0..n-1], sub-diagonal e[1..n-1]
  * (e[0] = 0); p (aligned) has n doubles of room. The eigenvalue-only form of the classic
@@ -332,7 +363,10 @@ KERNEL_TARGET static void KERNEL(tridiagonalise)(double *a, size_t n, size_t ld,
             hh = f / (h + h);
             for (j = 0; j <= l; ++j)
                 p[j] -= hh * ai[j]; /* q */
-            for (j = 0; j <= l; ++j) /* the rows j <= l are not row i */
+            for (j = 0; j + 1 <= l; j += 2) /* the rows j <= l are not row i */
+                KERNEL(update_two_rows)(a + j * ld, ld, ai[j], p[j], ai[j + 1], p[j + 1], p,
+                                        ai, j);
+            if (j == l)
                 KERNEL(update_row)(a + j * ld, ai[j], p[j], p, ai, j + 1);
         }
     }

@@ -159,3 +159,10 @@ def test_real_get_and_set_refuse_each_bad_reference_with_its_name(controller):
     assert controller.fmu.getReal(sensors) != [0.5, 0.5, 0.5]  # the refused set set nothing
     assert controller.status("setReal", sensors, [0.01, 0.1, 1.0]) == FMI_OK
     assert controller.fmu.getReal(sensors + sensors[:1]) == [0.01, 0.1, 1.0, 0.01]
+    # consecutive references (fmi2GetReal's run of Reals) that reach past the last Real
+    real = {v.valueReference for v in controller.md.modelVariables if v.type == "Real"}
+    end = min(r for r in real if r + 1 not in real and r >= 4)
+    run = list(range(end - 4, end + 1))
+    assert set(run) <= real and len(controller.fmu.getReal(run)) == 5
+    assert controller.status("getReal", run + [end + 1]) == FMI_ERROR
+    assert f"value reference {end + 1}" in controller.errors()[-1]
