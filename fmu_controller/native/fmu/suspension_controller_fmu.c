@@ -17,6 +17,7 @@ typedef struct {
     CtlInstance *ctl;
     double x1, x2, x2dot;             /* the sensor inputs of the coming step */
     size_t out_vr[CTL_N_OUTPUTS];     /* value reference of each output of ctl_outputs */
+    int out_run;                      /* 1: out_vr[i] = out_vr[0] + i for every i */
 } Controller;
 
 static void parameters(const FmuValue *v, CtlParams *p) {
@@ -75,6 +76,8 @@ static int map_outputs(Controller *c, FmuReport report, void *ctx) {
         }
         c->out_vr[i] = j;
     }
+    c->out_run = 1;
+    for (i = 1; i < CTL_N_OUTPUTS; ++i) c->out_run &= c->out_vr[i] == c->out_vr[0] + i;
     return 0;
 }
 
@@ -126,6 +129,17 @@ static void get_outputs(const void *core, FmuValue *v) {
     double y[CTL_N_OUTPUTS];
     size_t i;
     ctl_outputs(c->ctl, y);
+    if (c->out_run) { /* the table's order (as generated): no index per output */
+        v += c->out_vr[0];
+        for (i = 0; i + 3 < CTL_N_OUTPUTS; i += 4) {
+            v[i].real = y[i];
+            v[i + 1].real = y[i + 1];
+            v[i + 2].real = y[i + 2];
+            v[i + 3].real = y[i + 3];
+        }
+        for (; i < CTL_N_OUTPUTS; ++i) v[i].real = y[i];
+        return;
+    }
     for (i = 0; i < CTL_N_OUTPUTS; ++i) v[c->out_vr[i]].real = y[i];
 }
 
