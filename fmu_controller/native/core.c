@@ -222,11 +222,15 @@ int ctl_configure(CtlInstance *inst, double h)
     return 0;
 }
 
+/* (i + 1) mod size for i < size, by a comparison instead of a division */
+static size_t next_index(size_t i, size_t size) { return i + 1 == size ? 0 : i + 1; }
+
 /* U(t_k - tau) = (1 - f) U_k-n + f U_k-n-1 (delay.py), the two oldest samples */
 static double delayed(const CtlInstance *inst)
 {
-    const size_t oldest = (inst->hist_head + 1) % inst->hist_size;
-    const double older = inst->hist[oldest], old = inst->hist[(oldest + 1) % inst->hist_size];
+    const size_t oldest = next_index(inst->hist_head, inst->hist_size);
+    const double older = inst->hist[oldest],
+                 old = inst->hist[next_index(oldest, inst->hist_size)];
     if (inst->hist_fraction == 0.0)
         return old;
     return (1.0 - inst->hist_fraction) * old + inst->hist_fraction * older;
@@ -352,7 +356,7 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
     inst->Udot_applied = Udot_applied;
     inst->saturated = saturated;
     inst->U = U_next;
-    inst->hist_head = (inst->hist_head + 1) % inst->hist_size;
+    inst->hist_head = next_index(inst->hist_head, inst->hist_size);
     inst->hist[inst->hist_head] = U_next;
     inst->k = k + 1;
     if (!(isfinite(U_next) && isfinite(inst->est.O_norm))) {

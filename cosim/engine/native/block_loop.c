@@ -87,14 +87,19 @@ static int step(const Port *p, double t, double h) {
     return s <= 1 && terminate ? TERMINATED : s;
 }
 
-static double at(const Line *l, long i) { return l->samples[(l->head + i) % l->size]; }
+/* Position i (0 <= i, head < size) of the ring; a subtraction, not a division. */
+static double at(const Line *l, long i) {
+    long j = l->head + i;
+    while (j >= l->size) j -= l->size;
+    return l->samples[j];
+}
 
 /* DelayLine.push_ramp (ramps) or DelayBuffer.push_force (held), after appending u. */
 static void push(Line *l, double u, double *delayed, double *rate) {
     const double f = l->fraction;
     double a;
     l->samples[l->head] = u;
-    l->head = (l->head + 1) % l->size;
+    l->head = l->head + 1 == l->size ? 0 : l->head + 1;
     a = at(l, 1);
     if (!l->ramps) {
         *delayed = f == 0.0 ? a : (1.0 - f) * a + f * at(l, 0);
