@@ -24,13 +24,23 @@ Why 20 ms: at the project's default 40 ms the four ft controllers make this run 
 in roll at t = 4.37 s (the body rolls 0.8 rad; 30 ms still completes), and a run that
 stops early times nothing. What a step costs does not depend on the delay.
 
-Run: ``python benchmarks/vehicle_speed.py [--repeat 5] [--delay 0.02] [--python-loop]``.
+``--reference REV``: also ``vehicle-ref``, the vehicle with the native FMUs built from git
+revision REV (a fresh Python whose ``cosim`` is that revision's builds them), through this
+tree's master and C loop, alternating with the others: the ratio of the FMUs' cost in one
+invocation.
+
+Run: ``python benchmarks/vehicle_speed.py [--repeat 5] [--delay 0.02] [--python-loop]
+[--reference REV]``.
 A benchmark, not a test: nothing is asserted about the times.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -89,7 +99,32 @@ def quarter(fmus: dict, delay: float):
     return wired_master.run_wired(table, experiment)
 
 
-CASES = {"vehicle": vehicle, "quarter": quarter, "vehicle-py": vehicle, "quarter-py": quarter}
+CASES = {"vehicle": vehicle, "quarter": quarter, "vehicle-py": vehicle, "quarter-py": quarter,
+         "vehicle-ref": vehicle}
+REPO = Path(__file__).resolve().parents[1]
+
+
+def reference_fmus(revision: str, work: Path) -> dict:
+    """The native FMUs of the vehicle run built from git ``revision`` of this repository."""
+    archive = subprocess.run(["git", "-C", str(REPO), "archive", "--format=tar", revision],
+                             capture_output=True, check=False)
+    if archive.returncode != 0:
+        raise SystemExit(f"git archive {revision} failed: {archive.stderr.decode()}")
+    tree = work / "reference"
+    tree.mkdir(parents=True)
+    subprocess.run(["tar", "-x", "-C", str(tree)], input=archive.stdout, check=True)
+    code = ("import json, sys; from pathlib import Path; "
+            "from cosim.build.native import build_native_all; "
+            "from cosim.build.vehicle import build_vehicle_fmu; d = Path(sys.argv[1]); "
+            "f = {**build_native_all(d / 'native'), "
+            "'VehicleRidePlant': build_vehicle_fmu(d / 'vehicle', 'native')}; "
+            "print(json.dumps({k: str(v) for k, v in f.items()}))")
+    done = subprocess.run([sys.executable, "-c", code, str(work / "reference-fmus")], cwd=tree,
+                          env={**os.environ, "PYTHONPATH": str(tree)}, capture_output=True,
+                          text=True, check=False)
+    if done.returncode != 0:
+        raise SystemExit(f"Building the FMUs of {revision} failed:\n{done.stderr}")
+    return {k: Path(v) for k, v in json.loads(done.stdout.strip().splitlines()[-1]).items()}
 
 
 def one_run(case: str, fmus: dict, delay: float) -> dict:
@@ -132,6 +167,8 @@ def main(argv=None) -> int:
                         help=f"tau of every controller [s] (default {DELAY:g})")
     parser.add_argument("--python-loop", action="store_true",
                         help="also both with the master's C loop switched off")
+    parser.add_argument("--reference", metavar="REV",
+                        help="also the vehicle with the native FMUs of git revision REV")
     args = parser.parse_args(argv)
     if args.repeat < 1 or not args.delay >= 0:
         parser.error(f"--repeat must be >= 1 and --delay >= 0, got {args.repeat} and "
@@ -139,20 +176,25 @@ def main(argv=None) -> int:
     if wired_native.wired_kernel() is None:
         raise SystemExit("the master's C loop cannot be built here (no C compiler, or "
                          "COSIM_NATIVE_LOOP=0)")
-    cases = tuple(CASES) if args.python_loop else ("vehicle", "quarter")
+    cases = tuple(c for c in CASES if c != "vehicle-ref") if args.python_loop \
+        else ("vehicle", "quarter")
+    cases += ("vehicle-ref",) if args.reference else ()
     with tempfile.TemporaryDirectory(prefix="vehicle_speed_") as work:
         fmus = {**build_native_all(Path(work) / "native"),
                 "VehicleRidePlant": build_vehicle_fmu(Path(work) / "vehicle", "native")}
+        of = {c: fmus for c in cases}
+        if args.reference:
+            of["vehicle-ref"] = reference_fmus(args.reference, Path(work))
         print(f"10 s runs: {LAW}, 64 rules, tau = {args.delay * 1e3:g} ms, {ROAD} at "
               f"{SPEED:g} m/s, "
               f"h = {STEP * 1e3:g} ms, {STEPS} steps, native FMUs, run_wired; "
               f"best of {args.repeat}")
         for case in cases:  # a first run of each loads the libraries
-            one_run(case, fmus, args.delay)
+            one_run(case, of[case], args.delay)
         times: dict[str, list[dict]] = {c: [] for c in cases}
         for r in range(args.repeat):
             for case in (cases if r % 2 == 0 else tuple(reversed(cases))):
-                t = one_run(case, fmus, args.delay)
+                t = one_run(case, of[case], args.delay)
                 times[case].append(t)
                 print(f"  #{r + 1} {case:10s} " + _line("whole", t["whole"]) + "; "
                       + _line("loop", t["loop"])
@@ -164,6 +206,13 @@ def main(argv=None) -> int:
     for key in ("loop", "loop_cpu"):
         print(f"  vehicle / quarter car per step, {key:8s}: "
               f"{best['vehicle'][key] / best['quarter'][key]:.2f}x")
+    if args.reference:
+        median = {c: {k: statistics.median(t[k] for t in times[c]) for k in ("whole", "loop_cpu")}
+                  for c in ("vehicle", "vehicle-ref")}
+        for key in ("whole", "loop_cpu"):
+            print(f"  vehicle with {args.reference}'s FMUs / with this tree's, {key:8s}: "
+                  f"best {best['vehicle-ref'][key] / best['vehicle'][key]:.2f}x, median "
+                  f"{median['vehicle-ref'][key] / median['vehicle'][key]:.2f}x")
     if args.python_loop:
         for name in ("vehicle", "quarter"):
             print(f"  {name} Python loop / C loop, loop CPU: "
