@@ -222,11 +222,15 @@ int ctl_configure(CtlInstance *inst, double h)
     return 0;
 }
 
+/* (i + 1) mod size for i < size, by a comparison instead of a division */
+static size_t next_index(size_t i, size_t size) { return i + 1 == size ? 0 : i + 1; }
+
 /* U(t_k - tau) = (1 - f) U_k-n + f U_k-n-1 (delay.py), the two oldest samples */
 static double delayed(const CtlInstance *inst)
 {
-    const size_t oldest = (inst->hist_head + 1) % inst->hist_size;
-    const double older = inst->hist[oldest], old = inst->hist[(oldest + 1) % inst->hist_size];
+    const size_t oldest = next_index(inst->hist_head, inst->hist_size);
+    const double older = inst->hist[oldest],
+                 old = inst->hist[next_index(oldest, inst->hist_size)];
     if (inst->hist_fraction == 0.0)
         return old;
     return (1.0 - inst->hist_fraction) * old + inst->hist_fraction * older;
@@ -307,9 +311,8 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
         Ntilde_f = a * Ntilde_f + b0 * Ntilde + b1 * inst->Ntilde;
         S_f = a * S_f + b0 * S + b1 * inst->S;
         Udot_f = a * Udot_f + inst->b1_held * inst->Udot_applied;
-        for (i = 0; i < n; ++i)
-            inst->Phi_f[i] = a * inst->Phi_f_prev[i] + b1 * inst->Phi_prev[i]
-                             + b0 * inst->Phi[i];
+        ctl_combine3(inst->est.avx2, inst->Phi_f, a, inst->Phi_f_prev, b1, inst->Phi_prev,
+                     b0, inst->Phi, n);
     } else { /* Phi_f stays at its initial 0 */
         memcpy(inst->Phi_f, inst->Phi_f_prev, n * sizeof(double));
     }
@@ -320,7 +323,8 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
     else if (k)
         ctl_estimator_accumulate(&inst->est, inst->Phi_f, V);
 
-    Udot = -m_s * (ctl_dot(inst->est.W, inst->Phi, n) + (p->k_s + 1.0) * r); /* (24) */
+    Udot = -m_s * (ctl_dot_kernel(inst->est.avx2, inst->est.W, inst->Phi, n)
+                   + (p->k_s + 1.0) * r); /* (24) */
     ctl_estimator_update(&inst->est, inst->Phi, r); /* (31)-(32), W_hat to t_k+1 */
     if (k % inst->pe_check_steps == 0)
         ctl_estimator_refresh_lambda_min(&inst->est); /* Remark 5 */
@@ -352,7 +356,7 @@ int ctl_step(CtlInstance *inst, double x1, double x2, double x2dot, double h)
     inst->Udot_applied = Udot_applied;
     inst->saturated = saturated;
     inst->U = U_next;
-    inst->hist_head = (inst->hist_head + 1) % inst->hist_size;
+    inst->hist_head = next_index(inst->hist_head, inst->hist_size);
     inst->hist[inst->hist_head] = U_next;
     inst->k = k + 1;
     if (!(isfinite(U_next) && isfinite(inst->est.O_norm))) {
