@@ -15,6 +15,7 @@ import math
 import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis.stateful import run_state_machine_as_test
+from support.first_step import FIRST_STEPS
 from support.fmi3_fuzzer import (
     DISCARD,
     ERROR,
@@ -33,12 +34,14 @@ from cosim.build.native_fmi3 import build_native3_fmu
 
 pytestmark = pytest.mark.integration
 
-# The BaselineController is not here yet: its first step of 1e-9 s is refused with Error
-# (the predictor would hold 4e7 commands), a refusal this state machine does not model.
-MODELS = ["QuarterCarPlant", "SuspensionController", "InputDelay", "RoadPlayer"]
+MODELS = ["QuarterCarPlant", "SuspensionController", "BaselineController", "InputDelay",
+          "RoadPlayer"]
 # derandomize: CI runs the same sequences every time; benchmarks/fmi_fuzz.py explores more.
 _FAST = settings(max_examples=40, stateful_step_count=30, deadline=None, derandomize=True,
                  suppress_health_check=list(HealthCheck))
+# The BaselineController has 17 Real parameters, most of which refuse the negative and
+# non-finite draws at exitInitializationMode, so fewer of its sequences step: twice as many.
+_LONGER = {"BaselineController": settings(_FAST, max_examples=80)}
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +70,7 @@ def test_expected_statuses_follow_fmi3():
 @pytest.mark.parametrize("name", MODELS)
 def test_fmi3_fmu_survives_random_call_sequences_as_fmi2_does(fmi3_fmus, native_fmus, name):
     machine = make_machine3(fmi3_fmus[name], native_fmus[name])
-    run_state_machine_as_test(machine, settings=_FAST)
+    run_state_machine_as_test(machine, settings=_LONGER.get(name, _FAST))
     found = machine.found
     assert sum(found.values()) > 800, found
     # The sequences reached the interesting outcomes, not only refusals.
@@ -121,3 +124,25 @@ def test_time_reads_the_start_time_after_refused_parameters(fmi3_fmus):
         assert slave.status("reset") == OK
     finally:
         slave.free()
+
+
+@pytest.mark.parametrize(("parameters", "h", "refused"), FIRST_STEPS)
+def test_the_baselines_refused_first_step_is_predicted(fmi3_fmus, parameters, h, refused):
+    # The machine's model of the refusal (support/first_step.py) against the FMU.
+    machine = make_machine3(fmi3_fmus["BaselineController"])()
+    try:
+        machine.enter_initialization_mode(0.0)
+        for name, value in parameters.items():
+            vr = machine.slave.vr[name]
+            kind = "Boolean" if isinstance(value, bool) else "Float64"
+            assert machine.slave.status(f"set{kind}", [vr], [value]) == OK
+            (machine.booleans if kind == "Boolean" else machine.reals)[vr] = value
+        machine.parameters_set = bool(parameters)
+        machine.exit_initialization_mode()
+        assert machine.state == STEP
+        machine.do_step(0.0, h)  # the status the model predicts, or the test fails
+        assert machine.found[("doStep", "Error" if refused else "OK")] == 1
+        assert machine.found[("first doStep refused", "predicted")] == refused
+        machine.do_step(0.0, 1e-3 if refused and h != 1e-3 else h)
+    finally:
+        machine.teardown()

@@ -14,6 +14,7 @@ import math
 import pytest
 from hypothesis import HealthCheck, settings
 from hypothesis.stateful import run_state_machine_as_test
+from support.first_step import FIRST_STEPS
 from support.fmi_fuzzer import (
     DISCARD,
     ERROR,
@@ -97,5 +98,28 @@ def test_a_nan_step_is_refused_not_fatal(native_fmus):
         assert machine.state == TERMINATED
         assert machine.found[("doStep", "Error")] == 4
         assert machine.found[("terminate", "Error")] == 1
+    finally:
+        machine.teardown()
+
+
+@pytest.mark.parametrize(("parameters", "h", "refused"), FIRST_STEPS)
+def test_the_baselines_refused_first_step_is_predicted(native_fmus, parameters, h, refused):
+    # The machine's model of the refusal (support/first_step.py) against the FMU.
+    machine = make_machine(native_fmus["BaselineController"])()
+    try:
+        machine.setup_experiment(0.0)
+        machine.enter_initialization_mode()
+        slave = machine.slaves["native"]
+        for name, value in parameters.items():
+            vr = slave.vr[name]
+            kind = "Boolean" if isinstance(value, bool) else "Real"
+            assert slave.status(f"set{kind}", [vr], [value]) == OK
+            (machine.booleans if kind == "Boolean" else machine.reals)[vr] = value
+        machine.exit_initialization_mode()
+        assert machine.state == STEP
+        machine.do_step(0.0, h)  # the status the model predicts, or the test fails
+        assert machine.found[("doStep", "Error" if refused else "OK")] == 1
+        assert machine.found[("first doStep refused", "predicted")] == refused
+        machine.do_step(0.0, 1e-3 if refused and h != 1e-3 else h)  # tried again
     finally:
         machine.teardown()

@@ -37,6 +37,7 @@ import math
 import hypothesis.strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
+from support.first_step import first_step_refused
 from support.fmi_flavours import DISCARD, ERROR, OK
 from support.fmi_fuzzer import NAMES, OFFSETS, STEPS, VALUES
 from support.native_fmi import NativeSlave, unzipped
@@ -94,15 +95,23 @@ class Fmi3Fuzzer(RuleBasedStateMachine):
         self._start_values()
 
     def _start_values(self):
-        self.t, self.first_step, self.reals, self.parameters_set = 0.0, 0.0, {}, False
+        self.t, self.first_step, self.parameters_set = 0.0, 0.0, False
+        self.reals, self.booleans = {}, {}  # vr -> value set
 
     def snapshot(self):
         return (self.state, self.errored, self.t, self.first_step, dict(self.reals),
-                self.parameters_set)
+                dict(self.booleans), self.parameters_set)
 
     def restore(self, snap):
-        self.state, self.errored, self.t, self.first_step, reals, self.parameters_set = snap
-        self.reals = dict(reals)
+        (self.state, self.errored, self.t, self.first_step, reals, booleans,
+         self.parameters_set) = snap
+        self.reals, self.booleans = dict(reals), dict(booleans)
+
+    def _first_step_refused(self, h) -> bool:
+        """The first doStep refused: the BaselineController's predictor (support/first_step)."""
+        values = {**self.reals, **self.booleans}
+        return not self.first_step and first_step_refused(
+            self.model.names, {vr: values.get(vr, s) for vr, s in self.model.starts.items()}, h)
 
     def _parameter_refused(self) -> bool:
         """A parameter set to a non-finite value or outside its declared range."""
@@ -177,6 +186,9 @@ class Fmi3Fuzzer(RuleBasedStateMachine):
         if self.state == STEP and ok and any(not math.isfinite(self.reals.get(vr, 0.0))
                                              for vr in self.model.real_inputs):
             allowed = {DISCARD}
+        elif self.state == STEP and ok and self._first_step_refused(h):
+            allowed = {ERROR}
+            self.found[("first doStep refused", "predicted")] += 1
         status, _ = self.call("doStep", allowed, "doStep", t, h, twin=("doStep", t, h))
         if status == OK:
             self.t, self.first_step = t + h, self.first_step or h
@@ -320,8 +332,9 @@ class Fmi3Fuzzer(RuleBasedStateMachine):
         self._count_shapes("set", vrs, delta == 0, status)
         if status == OK:
             self.parameters_set |= any(v.causality == "parameter" for v in variables)
-            if kind == "Float64":
-                self.reals.update({vr: real for vr in vrs})
+            if kind in ("Float64", "Boolean"):
+                (self.reals if kind == "Float64" else self.booleans).update(
+                    {vr: value for vr in vrs})
 
     def _count_shapes(self, function, vrs, right_size, status):
         """Count the calls with an array or time, with the right nValues or a wrong one."""

@@ -31,6 +31,7 @@ from hypothesis.stateful import (
     rule,
 )
 
+from support.first_step import first_step_refused, parameter_starts
 from support.fmi_flavours import DISCARD, ERROR, FATAL, OK, WARNING, python_difference
 from support.native_fmi import NativeSlave, unzipped
 
@@ -88,6 +89,8 @@ class Model:
         md = read_model_description(str(path))
         self.path = path
         self.variables = {v.valueReference: v for v in md.modelVariables}
+        self.names = {vr: v.name for vr, v in self.variables.items()}
+        self.starts = parameter_starts(md.modelVariables)
         self.by_type = collections.defaultdict(list)
         for v in md.modelVariables:
             self.by_type[v.type].append(v.valueReference)
@@ -150,13 +153,20 @@ class FmiFuzzer(RuleBasedStateMachine):
         self.t = 0.0
         self.first_step = 0.0
         self.reals = {}  # vr -> value set, to predict Discard and refusals
+        self.booleans = {}  # vr -> value set (the BaselineController's predictor switch)
 
     def snapshot(self):
-        return (self.state, self.t, self.first_step, dict(self.reals))
+        return (self.state, self.t, self.first_step, dict(self.reals), dict(self.booleans))
 
     def restore(self, snap):
-        self.state, self.t, self.first_step, reals = snap
-        self.reals = dict(reals)
+        self.state, self.t, self.first_step, reals, booleans = snap
+        self.reals, self.booleans = dict(reals), dict(booleans)
+
+    def _first_step_refused(self, h) -> bool:
+        """The first doStep refused: the BaselineController's predictor (support/first_step)."""
+        values = {**self.reals, **self.booleans}
+        return not self.first_step and first_step_refused(
+            self.native.names, {vr: values.get(vr, s) for vr, s in self.native.starts.items()}, h)
 
     def _nonfinite_input(self) -> bool:
         return any(not math.isfinite(self.reals.get(vr, 0.0)) for vr in self.native.real_inputs)
@@ -233,6 +243,9 @@ class FmiFuzzer(RuleBasedStateMachine):
         allowed = expected("doStep", self.state, ok, discard=True)
         if self.state == STEP and ok and self._nonfinite_input():
             allowed = {DISCARD}
+        elif self.state == STEP and ok and self._first_step_refused(h):
+            allowed = {ERROR}
+            self.found[("first doStep refused", "predicted")] += 1
         status = self.call("doStep", allowed, "doStep", t, h)
         if status == OK:
             self.t, self.first_step = t + h, self.first_step or h
@@ -315,8 +328,9 @@ class FmiFuzzer(RuleBasedStateMachine):
                  "String": text}[kind]
         fixed = var is not None and var.causality == "parameter" and self.state == STEP
         if self.call("set", expected("set", self.state, ok), f"set{kind}", [vr], [value],
-                     tags={"fixed parameter"} if fixed else ()) == OK and kind == "Real":
-            self.reals[vr] = real
+                     tags={"fixed parameter"} if fixed else ()) == OK:
+            if kind in ("Real", "Boolean"):
+                (self.reals if kind == "Real" else self.booleans)[vr] = value
 
     @precondition(lambda self: self.state in (INIT, STEP) and self.native.real_inputs)
     @rule(data=st.integers(0, 200), real=VALUES)

@@ -15,6 +15,7 @@ import math
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi3 import FMU3Slave
 
+from support.first_step import parameter_starts
 from support.fmi_fuzzer import bound
 from support.native_fmi import model_description, pooled, release, unzipped
 
@@ -70,6 +71,8 @@ class Model3:
         md = model_description(path)
         self.path, self.twin_path = path, twin_path
         self.variables = {v.valueReference: v for v in md.modelVariables}
+        self.names = {vr: v.name for vr, v in self.variables.items()}
+        self.starts = parameter_starts(md.modelVariables)
         self.count = {vr: int(v.dimensions[0].start) if v.dimensions else 1
                       for vr, v in self.variables.items()}
         self.by_type = collections.defaultdict(list)
