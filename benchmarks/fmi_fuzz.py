@@ -1,8 +1,9 @@
 """The FMI call-sequence fuzzer's long run (issue 22, item 5; checklist item 38).
 
-Builds the native plant and controller from source into a temporary folder and runs a
-state machine on each, in this process (a crash ends the run), up to ``--sequences``
-random call sequences of up to ``--calls`` calls per FMU:
+Builds native FMUs from source into a temporary folder (the plant and the controller, or
+``--models``: any of the native models) and runs a state machine on each, in this process
+(a crash ends the run), up to ``--sequences`` random call sequences of up to ``--calls``
+calls per FMU:
 
 * ``--fmi 2``: the FMI 2.0 FMUs, machine ``tests/support/fmi_fuzzer.py``; with
   ``--python`` the pythonfmu FMUs are driven beside them with the same calls and their
@@ -36,16 +37,20 @@ from hypothesis import HealthCheck, settings
 from hypothesis.stateful import run_state_machine_as_test
 
 # The FMU packages before tests/ joins the path: it holds test folders of the same names.
+import fmu_baseline  # noqa: F401
 import fmu_common  # noqa: F401
 import fmu_controller  # noqa: F401
+import fmu_delay  # noqa: F401
 import fmu_plant  # noqa: F401
-from cosim.build.native import build_native_fmu
+import fmu_road  # noqa: F401
+from cosim.build.native import NATIVE_MODELS, build_native_fmu
 from cosim.build.native_fmi3 import build_native3_fmu
 
 sys.path.append(str(Path(__file__).resolve().parent.parent / "tests"))
 from support.fmi3_fuzzer import make_machine3  # noqa: E402
 from support.fmi_fuzzer import make_machine  # noqa: E402
 
+#: The FMUs fuzzed by default (``--models`` picks others).
 MODELS = ("QuarterCarPlant", "SuspensionController")
 #: Outcomes that are bookkeeping, not FMI calls.
 _NOT_CALLS = ("sequence", "compared", "compared with FMI 2.0", "python retired",
@@ -97,19 +102,27 @@ def main(argv=None) -> int:
                         help="--fmi 2: drive the Python flavour too and compare statuses")
     parser.add_argument("--no-twin", action="store_true",
                         help="--fmi 3: do not drive the FMI 2.0 FMU beside the FMI 3.0 one")
+    parser.add_argument("--models", default=",".join(MODELS),
+                        help=f"comma-separated native models to fuzz, of {', '.join(NATIVE_MODELS)}"
+                             f" (default {','.join(MODELS)})")
     args = parser.parse_args(argv)
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
+    unknown = [m for m in models if m not in NATIVE_MODELS]
+    if unknown or not models:
+        parser.error(f"--models {args.models!r}: {', '.join(unknown) or 'empty'} is not a "
+                     f"native model; use some of {', '.join(NATIVE_MODELS)}")
     if args.sequences < 1 or args.calls < 1 or args.round < 1:
         parser.error(f"--sequences, --calls and --round must be >= 1, got {args.sequences}, "
                      f"{args.calls} and {args.round}")
     if args.python and args.fmi != 2:
         parser.error("--python compares FMI 2.0 FMUs: the Python flavour has no FMI 3.0 FMU")
-    seconds = math.inf if args.minutes is None else 60.0 * args.minutes / len(MODELS)
+    seconds = math.inf if args.minutes is None else 60.0 * args.minutes / len(models)
     print(f"FMI {args.fmi}.0, up to {args.sequences} sequences of up to {args.calls} calls "
           f"per FMU" + (f", {args.minutes} min" if args.minutes else ""), flush=True)
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="fmi_fuzz_") as tmp:
         results = []
-        for name in MODELS:
+        for name in models:
             native = build_native_fmu(name, Path(tmp) / "native")
             if args.fmi == 3:
                 machine = make_machine3(build_native3_fmu(name, Path(tmp) / "native3"),
