@@ -58,6 +58,8 @@ PORTS = {
 }
 TOLERANCE = 1e-12
 AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
+#: Names a wine prefix made beforehand (:func:`_wine_env`).
+WINEPREFIX_VARIABLE = "COSIM_WINEPREFIX"
 
 
 def _zig() -> list[str]:
@@ -80,6 +82,15 @@ def cross(tmp_path_factory):
         folders[name] = root / name
         zipfile.ZipFile(fmu).extractall(folders[name])
     return folders
+
+
+def _wine_env(tmp_path_factory) -> dict[str, str]:
+    """The environment of a wine run: the prefix ``$COSIM_WINEPREFIX`` names (.ci/run makes
+    it with ``wineboot --init`` while pip installs, a few minutes on a fresh machine), else
+    one in this session's temporary folder (made by the first run)."""
+    prefix = os.environ.get(WINEPREFIX_VARIABLE) or str(tmp_path_factory.getbasetemp()
+                                                        / "wineprefix")
+    return {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64", "WINEPREFIX": prefix}
 
 
 def _host(out: Path, compiler: list[str], *link: str) -> Path:
@@ -196,8 +207,7 @@ def test_win64_under_wine_equals_linux64(cross, linux64, tmp_path_factory, name)
         pytest.skip("wine is not installed (Debian wine64)")
     work = tmp_path_factory.mktemp(f"win64_{name}")
     host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
-    env = {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64",
-           "WINEPREFIX": str(tmp_path_factory.getbasetemp() / "wineprefix")}
+    env = _wine_env(tmp_path_factory)
     folder = cross[name]
     out = _run([wine], host, folder / "binaries" / "win64" / f"{name}.dll", folder, work, env,
                path=lambda p: "Z:" + str(p).replace("/", "\\"))
@@ -299,8 +309,7 @@ def test_fmi3_x86_64_windows_under_wine_equals_fmi2(cross3, linux64, tmp_path_fa
         pytest.skip("wine is not installed (Debian wine64)")
     work = tmp_path_factory.mktemp(f"win3_{name}")
     host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
-    env = {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64",
-           "WINEPREFIX": str(tmp_path_factory.getbasetemp() / "wineprefix")}
+    env = _wine_env(tmp_path_factory)
     folder = cross3[name]
     out = _run([wine], host, folder / "binaries" / "x86_64-windows" / f"{name}.dll", folder,
                work, env, path=lambda p: "Z:" + str(p).replace("/", "\\"))
