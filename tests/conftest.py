@@ -5,11 +5,20 @@ Two flavours of every model exist (docs/native-fmus.md):
 ``cosim.build.native.NATIVE_MODELS``, ``native3_fmus`` their FMI 3.0 variants. A test that
 takes ``flavour_fmus`` runs once per :data:`FLAVOURS` entry: with every FMU of ``fmus``, and
 with the native ones in place of the Python ones.
+
+The vehicle's FMUs (not in ``fmus`` and ``native_fmus``, which are the quarter-car loop's)
+are ``vehicle_fmu`` and ``native_vehicle_fmu``, built once per session by
+:func:`cosim.build.vehicle.build_vehicle_fmu` for every module that runs the vehicle; a
+module that needs a ``--fmu-dir`` links them into one. ``$VEHICLE_NATIVE_FMU`` names a
+native vehicle FMU to use instead of building one: the sanitizer test
+(tests/fmu_vehicle/test_vehicle_native_build.py) runs the back-to-back tests once more in a
+fresh process on its AddressSanitizer build.
 """
 
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import pytest
 from support.fmus import build_test_fmu
@@ -17,6 +26,7 @@ from support.fmus import build_test_fmu
 from cosim.build import build_all
 from cosim.build.native import build_native_all, native_supported
 from cosim.build.native_fmi3 import build_native3_all
+from cosim.build.vehicle import build_vehicle_fmu
 
 #: The flavours a host test runs with (``flavour`` fixture).
 FLAVOURS = ("python", "native")
@@ -55,6 +65,23 @@ def native3_fmus(tmp_path_factory):
     if why:
         pytest.skip(f"native FMUs cannot be built here: {why}")
     return build_native3_all(tmp_path_factory.mktemp("native_fmi3"))
+
+
+@pytest.fixture(scope="session")
+def vehicle_fmu(tmp_path_factory):
+    """The pythonfmu ``VehicleRidePlant.fmu``."""
+    return build_vehicle_fmu(tmp_path_factory.mktemp("vehicle_fmu"))
+
+
+@pytest.fixture(scope="session")
+def native_vehicle_fmu(tmp_path_factory):
+    """The native (C99) ``VehicleRidePlant.fmu``, or a skip with the reason."""
+    if os.environ.get("VEHICLE_NATIVE_FMU"):
+        return Path(os.environ["VEHICLE_NATIVE_FMU"])
+    why = native_supported()
+    if why:
+        pytest.skip(f"the native vehicle FMU cannot be built here: {why}")
+    return build_vehicle_fmu(tmp_path_factory.mktemp("native_vehicle_fmu"), flavour="native")
 
 
 @pytest.fixture(scope="session", params=FLAVOURS)

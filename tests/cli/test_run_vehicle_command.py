@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from cosim.build.native import native_supported
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli import run_vehicle as run_vehicle_cli
 from cosim.cli.main import main
 from cosim.engine.results import read_csv
@@ -28,18 +27,18 @@ K_Z, R_PITCH, R_ROLL = 1.0, 0.40, 0.63
 
 
 @pytest.fixture(scope="module")
-def vehicle_dir(tmp_path_factory, fmus, request):
+def vehicle_dir(tmp_path_factory, fmus, vehicle_fmu, request):
     """A ``--fmu-dir`` with the quarter car's FMUs and the vehicle, each native where it
     can be built (in ``native/``: the default flavour, 10-30x faster), Python beside."""
     folder = tmp_path_factory.mktemp("vehicle_fmus")
-    for name, path in fmus.items():
+    for name, path in {**fmus, "VehicleRidePlant": vehicle_fmu}.items():
         (folder / f"{name}.fmu").symlink_to(path)
-    build_vehicle_fmu(folder)
     if not native_supported():
         (folder / "native").mkdir()
-        for name, path in request.getfixturevalue("native_fmus").items():
+        native = {**request.getfixturevalue("native_fmus"),
+                  "VehicleRidePlant": request.getfixturevalue("native_vehicle_fmu")}
+        for name, path in native.items():
             (folder / "native" / f"{name}.fmu").symlink_to(path)
-        build_vehicle_fmu(folder / "native", flavour="native")
     return folder
 
 

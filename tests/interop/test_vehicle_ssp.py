@@ -36,8 +36,6 @@ from support.ssp_alone import (
 from support.ssp_alone import vehicle_column as column
 
 from cosim import defaults
-from cosim.build.native import native_supported
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.main import main
 from cosim.engine.vehicle_run import run_vehicle, vehicle_experiment
 from cosim.interop.container import run_container_fmpy, toolbox_missing
@@ -68,19 +66,11 @@ def _args() -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def vehicle_native(tmp_path_factory):
-    why = native_supported()
-    if why:
-        pytest.skip(f"the native vehicle FMU cannot be built here: {why}")
-    return build_vehicle_fmu(tmp_path_factory.mktemp("vehicle_native"), flavour="native")
-
-
-@pytest.fixture(scope="module")
-def fmu_dir(native_fmus, vehicle_native, tmp_path_factory):
+def fmu_dir(native_fmus, native_vehicle_fmu, tmp_path_factory):
     """A ``--fmu-dir`` whose ``native/`` holds the session's native FMUs and the vehicle."""
     folder = tmp_path_factory.mktemp("vehicle_fmu_dir")
     (folder / "native").mkdir()
-    for name, path in {**native_fmus, "VehicleRidePlant": vehicle_native}.items():
+    for name, path in {**native_fmus, "VehicleRidePlant": native_vehicle_fmu}.items():
         (folder / "native" / f"{name}.fmu").symlink_to(path)
     return folder
 
@@ -96,8 +86,8 @@ def ssp(fmu_dir, tmp_path_factory):
     return _export(fmu_dir, tmp_path_factory.mktemp("vehicle_ssp") / "vehicle.ssp", *_args())
 
 
-def _master(native_fmus, vehicle_native, road=ROAD, plant=None) -> dict[str, np.ndarray]:
-    fmus = {"VehicleRidePlant": vehicle_native,
+def _master(native_fmus, native_vehicle_fmu, road=ROAD, plant=None) -> dict[str, np.ndarray]:
+    fmus = {"VehicleRidePlant": native_vehicle_fmu,
             "SuspensionController": native_fmus["SuspensionController"]}
     result = run_vehicle(fmus, road, controller="ft", delay=TAU, parameters=CONTROLLER_SET,
                          plant_parameters=PLANT_SET if plant is None else plant,
@@ -107,8 +97,8 @@ def _master(native_fmus, vehicle_native, road=ROAD, plant=None) -> dict[str, np.
 
 
 @pytest.fixture(scope="module")
-def master(native_fmus, vehicle_native):
-    return _master(native_fmus, vehicle_native)
+def master(native_fmus, native_vehicle_fmu):
+    return _master(native_fmus, native_vehicle_fmu)
 
 
 @pytest.fixture(scope="module")
@@ -224,7 +214,7 @@ def test_each_fmu_alone_in_the_c_host_equals_the_master(ssp, master, c_host, tmp
     assert np.abs(master["actuator_force_rr"]).max() > 100.0
 
 
-def test_fmpy_ssp_runs_it_as_the_master_from_rest(fmu_dir, native_fmus, vehicle_native,
+def test_fmpy_ssp_runs_it_as_the_master_from_rest(fmu_dir, native_fmus, native_vehicle_fmu,
                                                   tmp_path):
     """fmpy.ssp never reads the initial outputs (every input is 0 in the first step): from
     rest on a road level at the start (a bump 2 m ahead), where every initial output is 0,
@@ -239,7 +229,7 @@ def test_fmpy_ssp_runs_it_as_the_master_from_rest(fmu_dir, native_fmus, vehicle_
     rest = ["--road", str(road), "--delay", repr(TAU), "--stop-time", repr(STOP), "--step",
             repr(STEP), "--set", "Gamma=60.0", "--plant-set", "heave_0=0.0"]
     ssp = _export(fmu_dir, tmp_path / "rest.ssp", *rest)
-    reference = _master(native_fmus, vehicle_native, str(road), {"heave_0": 0.0})
+    reference = _master(native_fmus, native_vehicle_fmu, str(road), {"heave_0": 0.0})
     result = run_fmpy_ssp(ssp, STOP, STEP, default_strings=DEFAULT_STRINGS)
     np.testing.assert_allclose(result["time"], reference["time"][1:], rtol=0, atol=1e-12)
     for name in connectors(ssp):

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.main import main
 from cosim.engine.point import RunPoint
 from cosim.engine.vehicle_point import VehiclePoint
@@ -60,13 +59,12 @@ def test_a_controller_that_diverged_is_not_ranked_there_and_comes_last_overall()
 
 
 @pytest.fixture(scope="module")
-def vehicle_fmu_dir(native_fmus, tmp_path_factory):
+def vehicle_fmu_dir(native_fmus, native_vehicle_fmu, tmp_path_factory):
     """A ``--fmu-dir`` whose ``native/`` holds the native FMUs and the native vehicle."""
     root = tmp_path_factory.mktemp("vehicle_comfort_fmus")
     (root / "native").mkdir()
-    for name, path in native_fmus.items():
+    for name, path in {**native_fmus, "VehicleRidePlant": native_vehicle_fmu}.items():
         (root / "native" / f"{name}.fmu").symlink_to(path)
-    build_vehicle_fmu(root / "native", "native")
     return root
 
 
@@ -154,13 +152,12 @@ def test_bad_vehicle_study_settings_are_refused_naming_each(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def python_fmu_dir(fmus, tmp_path_factory):
+def python_fmu_dir(fmus, vehicle_fmu, tmp_path_factory):
     """A ``--fmu-dir`` of the Python FMUs and the Python vehicle (slow runs: Ctrl-C finds
     them going)."""
     root = tmp_path_factory.mktemp("vehicle_comfort_python")
-    for name, path in fmus.items():
+    for name, path in {**fmus, "VehicleRidePlant": vehicle_fmu}.items():
         (root / f"{name}.fmu").symlink_to(path)
-    build_vehicle_fmu(root)
     return str(root)
 
 

@@ -13,8 +13,6 @@ import math
 import numpy as np
 import pytest
 
-from cosim.build.native import build_native_fmu, native_supported
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.main import main
 from cosim.study.delay_margin import response_rate
 from cosim.study.vehicle_margin_runs import VehicleMarginSettings
@@ -24,14 +22,15 @@ STABLE_DELAY, ROLL_UNSTABLE_DELAY = 0.02, 0.04
 
 
 @pytest.fixture(scope="module")
-def vehicle_fmus(tmp_path_factory):
-    """A ``--fmu-dir`` whose ``native/`` holds the native plant and controller."""
-    why = native_supported()
-    if why:
-        pytest.skip(f"native FMUs cannot be built here: {why}")
+def vehicle_fmus(tmp_path_factory, native_vehicle_fmu, native_fmus):
+    """A ``--fmu-dir``'s ``native/`` with the native plant and controller (the session's)."""
     out = tmp_path_factory.mktemp("vehicle_margin_fmus") / "native"
-    return {"VehicleRidePlant": build_vehicle_fmu(out, flavour="native"),
-            "SuspensionController": build_native_fmu("SuspensionController", out)}
+    out.mkdir()
+    fmus = {"VehicleRidePlant": native_vehicle_fmu,
+            "SuspensionController": native_fmus["SuspensionController"]}
+    for name, path in fmus.items():
+        (out / f"{name}.fmu").symlink_to(path)
+    return {name: out / f"{name}.fmu" for name in fmus}
 
 
 @pytest.mark.integration

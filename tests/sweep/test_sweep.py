@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 from support.paths import REPO
 
-from cosim.build import build_fmu
 from cosim.cli.sweep import add_parser, cmd_sweep, spec_with_options
 from cosim.engine.point import POINT_FMUS, RunPoint
 from cosim.sweep.checks import validate
@@ -179,10 +178,9 @@ def test_example_specs_are_valid():
 # -- running on Dask ----------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def sweep_fmus(tmp_path_factory):
-    """The two FMUs a sweep runs, built from source into a temporary folder."""
-    folder = tmp_path_factory.mktemp("sweep_fmus")
-    return {name: build_fmu(name, folder) for name in POINT_FMUS}
+def sweep_fmus(fmus):
+    """The FMUs a sweep runs: the session's, built from source into a temporary folder."""
+    return {name: fmus[name] for name in POINT_FMUS}
 
 
 def _parse(argv):

@@ -14,7 +14,6 @@ import pickle
 
 import pytest
 
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli.sweep import add_parser, cmd_sweep
 from cosim.engine.vehicle_run import VEHICLE_FMU, run_vehicle
 from cosim.errors import ConfigurationError
@@ -113,13 +112,12 @@ def test_the_command_line_vehicle_overrides_the_file(tmp_path):
 # -- running: Dask, a process pool, one run in this process --------------------------------
 
 @pytest.fixture(scope="module")
-def native_dir(tmp_path_factory, native_fmus):
+def native_dir(tmp_path_factory, native_fmus, native_vehicle_fmu):
     """A ``--fmu-dir`` whose ``native/`` holds the native controllers and vehicle."""
     root = tmp_path_factory.mktemp("vehicle_sweep_fmus")
     (root / "native").mkdir()
-    for name, path in native_fmus.items():
+    for name, path in {**native_fmus, "VehicleRidePlant": native_vehicle_fmu}.items():
         (root / "native" / f"{name}.fmu").symlink_to(path)
-    build_vehicle_fmu(root / "native", flavour="native")
     return root
 
 
