@@ -30,6 +30,7 @@ import os
 import shutil
 import subprocess
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ from support.binary_formats import header_functions, kind, macho_dylibs, macho_e
 from support.paths import SUPPORT
 
 from cosim.build import native
-from cosim.build.native_fmi3 import FMI3_PLATFORMS, build_native3_all
+from cosim.build.native_fmi3 import FMI3_PLATFORMS, build_native3_fmu
 from cosim.interop.backtoback import LAMBDA_MIN_ATOL
 
 pytestmark = pytest.mark.integration
@@ -77,11 +78,20 @@ def cross(tmp_path_factory):
         pytest.skip(native.native_supported())
     root = tmp_path_factory.mktemp("cross")
     platforms = {p: [*zig, "-target", t] for p, (t, _) in native.FMI2_PLATFORMS.items()}
-    folders = {}
-    for name, fmu in native.build_native_all(root / "fmus", platforms=platforms).items():
-        folders[name] = root / name
-        zipfile.ZipFile(fmu).extractall(folders[name])
-    return folders
+    return _unpacked(native.build_native_fmu, root, platforms)
+
+
+def _unpacked(build, root: Path, platforms: dict) -> dict[str, Path]:
+    """``{name: unpacked FMU folder}`` of every native model built by ``build`` for
+    ``platforms``, two at a time (each zig compile is one process; the CI machine has two
+    cores and pytest keeps one busy)."""
+    def one(name):
+        fmu = build(name, root / "fmus", platforms=platforms)
+        zipfile.ZipFile(fmu).extractall(root / name)
+        return name, root / name
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(pool.map(one, native.NATIVE_MODELS))
 
 
 def _wine_env(tmp_path_factory) -> dict[str, str]:
@@ -251,11 +261,7 @@ def cross3(tmp_path_factory):
         pytest.skip(native.native_supported())
     root = tmp_path_factory.mktemp("cross3")
     platforms = {p: [*zig, "-target", t] for p, (t, _) in FMI3_PLATFORMS.items()}
-    folders = {}
-    for name, fmu in build_native3_all(root / "fmus", platforms=platforms).items():
-        folders[name] = root / name
-        zipfile.ZipFile(fmu).extractall(folders[name])
-    return folders
+    return _unpacked(build_native3_fmu, root, platforms)
 
 
 def _fmi2_scalars(linux64: dict, name: str) -> np.ndarray:
