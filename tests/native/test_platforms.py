@@ -30,6 +30,7 @@ import os
 import shutil
 import subprocess
 import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ from support.binary_formats import header_functions, kind, macho_dylibs, macho_e
 from support.paths import SUPPORT
 
 from cosim.build import native
-from cosim.build.native_fmi3 import FMI3_PLATFORMS, build_native3_all
+from cosim.build.native_fmi3 import FMI3_PLATFORMS, build_native3_fmu
 from cosim.interop.backtoback import LAMBDA_MIN_ATOL
 
 pytestmark = pytest.mark.integration
@@ -58,6 +59,8 @@ PORTS = {
 }
 TOLERANCE = 1e-12
 AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
+#: Names a wine prefix made beforehand (:func:`_wine_env`).
+WINEPREFIX_VARIABLE = "COSIM_WINEPREFIX"
 
 
 def _zig() -> list[str]:
@@ -75,11 +78,29 @@ def cross(tmp_path_factory):
         pytest.skip(native.native_supported())
     root = tmp_path_factory.mktemp("cross")
     platforms = {p: [*zig, "-target", t] for p, (t, _) in native.FMI2_PLATFORMS.items()}
-    folders = {}
-    for name, fmu in native.build_native_all(root / "fmus", platforms=platforms).items():
-        folders[name] = root / name
-        zipfile.ZipFile(fmu).extractall(folders[name])
-    return folders
+    return _unpacked(native.build_native_fmu, root, platforms)
+
+
+def _unpacked(build, root: Path, platforms: dict) -> dict[str, Path]:
+    """``{name: unpacked FMU folder}`` of every native model built by ``build`` for
+    ``platforms``, two at a time (each zig compile is one process; the CI machine has two
+    cores and pytest keeps one busy)."""
+    def one(name):
+        fmu = build(name, root / "fmus", platforms=platforms)
+        zipfile.ZipFile(fmu).extractall(root / name)
+        return name, root / name
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(pool.map(one, native.NATIVE_MODELS))
+
+
+def _wine_env(tmp_path_factory) -> dict[str, str]:
+    """The environment of a wine run: the prefix ``$COSIM_WINEPREFIX`` names (.ci/run makes
+    it with ``wineboot --init`` while pip installs, a few minutes on a fresh machine), else
+    one in this session's temporary folder (made by the first run)."""
+    prefix = os.environ.get(WINEPREFIX_VARIABLE) or str(tmp_path_factory.getbasetemp()
+                                                        / "wineprefix")
+    return {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64", "WINEPREFIX": prefix}
 
 
 def _host(out: Path, compiler: list[str], *link: str) -> Path:
@@ -196,8 +217,7 @@ def test_win64_under_wine_equals_linux64(cross, linux64, tmp_path_factory, name)
         pytest.skip("wine is not installed (Debian wine64)")
     work = tmp_path_factory.mktemp(f"win64_{name}")
     host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
-    env = {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64",
-           "WINEPREFIX": str(tmp_path_factory.getbasetemp() / "wineprefix")}
+    env = _wine_env(tmp_path_factory)
     folder = cross[name]
     out = _run([wine], host, folder / "binaries" / "win64" / f"{name}.dll", folder, work, env,
                path=lambda p: "Z:" + str(p).replace("/", "\\"))
@@ -241,11 +261,7 @@ def cross3(tmp_path_factory):
         pytest.skip(native.native_supported())
     root = tmp_path_factory.mktemp("cross3")
     platforms = {p: [*zig, "-target", t] for p, (t, _) in FMI3_PLATFORMS.items()}
-    folders = {}
-    for name, fmu in build_native3_all(root / "fmus", platforms=platforms).items():
-        folders[name] = root / name
-        zipfile.ZipFile(fmu).extractall(folders[name])
-    return folders
+    return _unpacked(build_native3_fmu, root, platforms)
 
 
 def _fmi2_scalars(linux64: dict, name: str) -> np.ndarray:
@@ -299,8 +315,7 @@ def test_fmi3_x86_64_windows_under_wine_equals_fmi2(cross3, linux64, tmp_path_fa
         pytest.skip("wine is not installed (Debian wine64)")
     work = tmp_path_factory.mktemp(f"win3_{name}")
     host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
-    env = {**os.environ, "WINEDEBUG": "-all", "WINEARCH": "win64",
-           "WINEPREFIX": str(tmp_path_factory.getbasetemp() / "wineprefix")}
+    env = _wine_env(tmp_path_factory)
     folder = cross3[name]
     out = _run([wine], host, folder / "binaries" / "x86_64-windows" / f"{name}.dll", folder,
                work, env, path=lambda p: "Z:" + str(p).replace("/", "\\"))
