@@ -29,8 +29,9 @@ DESCRIPTION = """\
 Build the project's FMUs from source.
 
 The plant, controller, baseline controller, road player and input delay; with --vehicle
-full the full-vehicle plant (VehicleRidePlant) as well. Each Python FMU is made a safe guest in another tool's process (its modules under a name of
-its own, pythonfmu's exit handler patched; see docs/using-the-controller-fmu.md). The native
+full the full-vehicle plant (VehicleRidePlant) as well. Each Python FMU is made a safe
+guest in another tool's process (its modules under a name of its own, pythonfmu's exit
+handler patched; see docs/using-the-controller-fmu.md). The native
 FMUs (the models in C99, needing nothing but libc and libm) go into DIR/native/ under the
 same file names; they need a C compiler (cc, or the ziglang package). --fmi 3 builds their
 FMI 3.0 co-simulation variants into DIR/native-fmi3/ instead. --platforms all cross-builds

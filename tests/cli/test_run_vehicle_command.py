@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from cosim.build.native import native_supported
+from cosim.build.vehicle import build_vehicle_fmu
 from cosim.cli import run_vehicle as run_vehicle_cli
 from cosim.cli.main import main
 from cosim.engine.results import read_csv
