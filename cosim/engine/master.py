@@ -65,17 +65,24 @@ from __future__ import annotations
 import ctypes
 import logging
 import math
-import signal
-import sys
-import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from time import perf_counter
 
 import numpy as np
-from threadpoolctl import ThreadpoolController
 
+from cosim.engine.connections import (
+    COUPLING_PARAMETER,
+    DELAYED_CONNECTION,
+    DELAYED_RATE_INPUT,
+    MASTER_DESCRIPTIONS,
+    MASTER_UNITS,
+    RAMPS_PARAMETER,
+    ROAD_INPUTS,
+    SENSOR_CONNECTIONS,
+    check_no_feedthrough,
+)
 from cosim.engine.delay import DelayBuffer, coupling_steps_for
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
 from cosim.engine.fmu_instance import FMUInstance
@@ -83,6 +90,7 @@ from cosim.engine.loop import BLOCK_ROWS, BlockLayout, Loop, LoopState
 from cosim.engine.outputs import OutputFile
 from cosim.engine.recorder import Recorder
 from cosim.engine.results import SimulationResult
+from cosim.engine.wired_master import _blas_libraries, _InterruptFlag
 from cosim.errors import ConfigurationError, FMUStepError
 from cosim.metrics import MetricsAccumulator
 
@@ -91,55 +99,6 @@ __all__ = ["COUPLING_PARAMETER", "DELAYED_CONNECTION", "DELAYED_RATE_INPUT", "MA
            "check_no_feedthrough", "run"]
 
 logger = logging.getLogger(__name__)
-
-#: Plant outputs the paper's controller senses (Remark 2 of the paper: x1, x2 and dx2/dt).
-#: Any controller FMU is wired the same way, by name: each of its inputs receives the plant
-#: output of the same name (the BaselineController's x1, x2, x3, x4), see :class:`_Wiring`.
-SENSOR_CONNECTIONS = (
-    ("plant.body_displacement", "controller.body_displacement"),
-    ("plant.body_velocity", "controller.body_velocity"),
-    ("plant.body_acceleration", "controller.body_acceleration"),
-)
-#: The delayed connection: controller command -> delay buffer -> plant.
-DELAYED_CONNECTION = ("controller.actuator_force", "plant.actuator_force")
-#: The plant input of the delayed force's rate over a step (from the delay buffer).
-DELAYED_RATE_INPUT = "plant.actuator_force_rate"
-#: The controller parameter the master sets to what the plant's acceleration contains.
-COUPLING_PARAMETER = "coupling_delay_steps"
-#: The baseline controller's parameter that says the delayed force is a line over each step.
-RAMPS_PARAMETER = "force_ramps"
-#: Plant inputs written from the road.
-ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
-
-#: Units of the master's own columns.
-MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
-                "actuator_force_delayed_rate": "N/s", "actuator_force": "N"}
-#: Descriptions of the master's own columns.
-MASTER_DESCRIPTIONS = {
-    "road_height": "road height z_r(t_k) applied over the step",
-    "road_velocity": "road slope over the step, (z_r(t_k+1) - z_r(t_k))/h",
-    "actuator_force_delayed": "force the plant received at t_k: U(t_k - tau)",
-    "actuator_force_delayed_rate": "slope of the delayed force over the step, "
-                                   "(U(t_k+1 - tau) - U(t_k - tau))/h (0 when held)",
-    "actuator_force": "the controller's force command U(t_k)",
-}
-
-
-def check_no_feedthrough(instance: FMUInstance, output: str) -> None:
-    """Refuse a controller whose force output depends on its inputs within a step."""
-    md = instance.model_description
-    for unknown in md.outputs:
-        if unknown.variable.name == output:
-            deps = unknown.dependencies
-            if deps is None or any(d.causality == "input" for d in deps):
-                raise ConfigurationError(
-                    f"The controller output {output!r} of {instance.path.name} declares a direct "
-                    f"dependency on its inputs (or no dependency list); the master requires a "
-                    f"force command without direct feedthrough so that the loop delay is exactly "
-                    f"the configured one.")
-            return
-    raise ConfigurationError(f"{instance.path.name} has no output {output!r}.")
-
 
 def _local(name: str) -> str:
     return name.split(".", 1)[1]
@@ -222,18 +181,6 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         blas.restore_original_limits()
 
 
-_BLAS: list = [None, -1]  # the ThreadpoolController, and len(sys.modules) when it was made
-
-
-def _blas_libraries() -> ThreadpoolController:
-    """threadpoolctl's view of the loaded thread pools, made again only when modules were
-    imported since the last run (a new one may have brought a BLAS): looking through
-    every loaded library costs a few milliseconds a run."""
-    if _BLAS[1] != len(sys.modules):
-        _BLAS[0], _BLAS[1] = ThreadpoolController(), len(sys.modules)
-    return _BLAS[0]
-
-
 class _Wiring:
     """The names the master connects, resolved on the FMUs, and the block layout."""
 
@@ -288,30 +235,6 @@ class _Wiring:
                                   n_diagnostics=len(self.diag_names),
                                   i_x1=self.plant_out_names.index("body_displacement"),
                                   i_stroke=self.plant_out_names.index("suspension_stroke"))
-
-
-class _InterruptFlag:
-    """Turns Ctrl-C into a flag the loop checks between steps.
-
-    A KeyboardInterrupt raised by Python's default handler would surface inside
-    whatever Python code runs at that moment, usually an FMU's slave, which then
-    reports fmi2Fatal. With this handler the run stops between two steps instead.
-    Only the main thread can install it; elsewhere the default behaviour stays.
-    """
-
-    def __init__(self):
-        self.raised = False
-        self._previous = None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-
-    def _handle(self, signum, frame):
-        self.raised = True
-
-    def restore(self):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
 
 
 def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,

@@ -16,7 +16,6 @@ from __future__ import annotations
 import ctypes
 import functools
 import math
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -101,51 +100,46 @@ class WiredRows:
             q.got, q.n_got, q.command = got, 1 + len(c.diagnostics), c.command
             if c.port is not None:
                 q.port = _port(c.port)
-            else:
-                commands = np.ascontiguousarray(c.commands, dtype=float)
-                self.keep.append(commands)
-                q.commands = commands.ctypes.data_as(_double_p)
         plant_in = [col + d for col in lay.road_col for d in (0, 1)] + \
             [col + d for col in lay.force_col for d in (0, 1)]
         guarded, plant_in_cols, road_col = (_longs(lay.guarded), _longs(plant_in),
                                             _longs(lay.road_col))
         values = (ctypes.c_double * max(len(plant_in), 1))()
         self.heights = (_double_p * max(len(lay.road_col), 1))()
-        self.keep += [rows, guarded, plant_in_cols, road_col, values]
+        self.rows = rows
+        self.keep += [guarded, plant_in_cols, road_col, values]
         self.w = _Wired(plant=_port(port), t0=exp.start_time, h=exp.step,
                         limit=exp.divergence_limit, n_steps=n_steps, width=lay.width,
                         plant_col=1, n_plant_out=len(lay.plant_outputs), guarded=guarded,
                         n_guarded=len(lay.guarded), plant_in_cols=plant_in_cols,
                         plant_in=values, road_col=road_col, heights=self.heights,
                         n_roads=len(lay.road_col), ctrls=rows, n_ctrls=len(ctrls))
-        self.z: list[np.ndarray] = []
+        self.window = None
+        """The :class:`~cosim.engine.wired_layout.Window` the C loop reads (kept alive)."""
         self.position = (0, 0, 0)
         """``(i, k, kept)`` where the run stopped: the block row, the point, the rows of
         the block to record."""
 
-    def _set_roads(self, z: list[np.ndarray], k_road: int) -> None:
-        self.z = [np.ascontiguousarray(zr, dtype=float) for zr in z]
-        for r, zr in enumerate(self.z):
+    def _set_window(self, window) -> None:
+        """The C loop reads the roads' heights and the open-loop commands of ``window``
+        (a :class:`~cosim.engine.wired_layout.Window`) by their point ``k``: each array's
+        address is given as that of its point 0, ``k0`` elements before its first."""
+        self.window = window
+        for r, zr in enumerate(window.heights):
             self.heights[r] = zr.ctypes.data_as(_double_p)
-        self.w.k_road = k_road
+        for q, u in zip(self.rows, window.commands):
+            if u is not None:
+                q.commands = ctypes.cast(u.ctypes.data - 8 * window.k0, _double_p)
+        self.w.k_road = window.k0
 
-    def run(self, block: np.ndarray, recorder, interrupt, z, roads, chunk: int):
+    def run(self, block: np.ndarray, recorder, interrupt, window, windows, chunk: int):
         """Step every row of the run; return ``(i, k, kept, stop)`` as the Python loop
-        leaves them. ``z`` are the roads' heights from point 0, ``roads(k)`` those from
-        point ``k`` (the next block's computed ahead in a thread, as
-        :func:`cosim.engine.master.run` does); the block has ``chunk + 1`` rows."""
-        ahead = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cosim-road")
-        try:
-            return self._run(block, recorder, interrupt, z, roads, chunk, ahead)
-        finally:
-            ahead.shutdown(wait=True, cancel_futures=True)
-
-    def _run(self, block, recorder, interrupt, z, roads, chunk, ahead):
+        leaves them. ``window`` holds the roads' heights and open-loop commands from
+        point 0, ``windows(k)`` those from point ``k`` (computed ahead in a thread by the
+        master); the block has ``chunk + 1`` rows."""
         w, event, cell, n_steps = self.w, ctypes.c_long(), block.ctypes.data, self.n_steps
-        self._set_roads(z, 0)
-        k_road = i = k = 0
-        k_ahead = chunk if self.z and chunk < n_steps else -1  # the roads of `ready`
-        ready = ahead.submit(roads, k_ahead) if k_ahead > 0 else None
+        self._set_window(window)
+        i = k = 0
         while True:
             if i == chunk:
                 recorder.extend(block[:chunk])
@@ -155,11 +149,8 @@ class WiredRows:
             if interrupt.raised:
                 self.position = (i, k, i)
                 raise KeyboardInterrupt
-            if self.z and k - k_road >= len(self.z[0]) - 1 and k < n_steps:
-                k_road = k
-                self._set_roads(ready.result() if k == k_ahead else roads(k), k)
-                k_ahead = k + chunk
-                ready = ahead.submit(roads, k_ahead) if k_ahead < n_steps else None
+            if k - self.window.k0 >= self.window.size - 1 and k < n_steps:
+                self._set_window(windows(k))
             k0 = k - i
             end = min(chunk, i + INTERRUPT_ROWS, i + n_steps + 1 - k)
             i = self.function(ctypes.byref(w), cell, k0, i, end, ctypes.byref(event))

@@ -31,6 +31,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cosim.engine.connections import SENSOR_CONNECTIONS
 from cosim.engine.delay import FORCE_INTERPOLATIONS
 from cosim.engine.experiment import ControllerFMU, ForceCommand
 from cosim.engine.fmu_instance import cached_model_description
@@ -44,6 +45,11 @@ __all__ = ["ControllerWiring", "RoadWiring", "WiringTable", "quarter_car_table",
 FORCE_OUTPUT = "actuator_force"
 #: The quarter car's (and each vehicle corner's) outputs the divergence guard watches.
 GUARDED_OUTPUTS = ("body_displacement", "suspension_stroke")
+#: The quarter car's outputs first in its result when no controller FMU senses them (the
+#: paper's controller's sensors, :data:`cosim.engine.connections.SENSOR_CONNECTIONS`).
+QUARTER_CAR_SENSED = tuple(p.split(".", 1)[1] for p, _ in SENSOR_CONNECTIONS)
+#: The quarter car's guard, as its messages say it.
+QUARTER_CAR_GUARD = "|body displacement| or |suspension stroke|"
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,12 @@ class WiringTable:
     guarded: tuple[str, ...] = ()
     """Plant outputs whose magnitude beyond the divergence limit stops the run as diverged."""
     plant_parameters: dict = field(default_factory=dict)
+    leading: tuple[str, ...] = ()
+    """Plant outputs that come first among the result's columns, in the plant's order (the
+    others follow in that order): the quarter car's sensed outputs, as its files always
+    had them."""
+    guard_description: str = "a guarded output"
+    """What the message of a diverged run says exceeded the divergence limit."""
 
     def problems(self) -> list[str]:
         """Every problem of the table itself, each a full sentence (empty when it can run)."""
@@ -162,17 +174,21 @@ def quarter_car_table(plant_fmu: str | Path, road: Road, delay: float,
                       force_interpolation: str = "linear",
                       diagnostics: list[str] | None = None,
                       plant_parameters: dict | None = None) -> WiringTable:
-    """The quarter car of :func:`cosim.engine.master.run` as a table: N = 1, each
-    controller input fed by the plant output of the same name, no column suffix."""
+    """The quarter car as a table: N = 1, each controller input fed by the plant output
+    of the same name, no column suffix; the sensed outputs first among the columns, and
+    the guard's message, as :func:`cosim.engine.master.run` has always written them."""
+    inputs = _inputs_of(controller)
     row = ControllerWiring(
         name="controller", controller=controller, delay=delay,
         force_input="actuator_force", rate_input="actuator_force_rate",
-        sensors=tuple((n, n) for n in _inputs_of(controller)),
+        sensors=tuple((n, n) for n in inputs),
         force_interpolation=force_interpolation,
         diagnostics=None if diagnostics is None else tuple(diagnostics))
     return WiringTable(plant=Path(plant_fmu), controllers=(row,),
                        roads=(RoadWiring("road_height", "road_velocity", road),),
-                       guarded=GUARDED_OUTPUTS, plant_parameters=dict(plant_parameters or {}))
+                       guarded=GUARDED_OUTPUTS, plant_parameters=dict(plant_parameters or {}),
+                       leading=tuple(inputs) if inputs else QUARTER_CAR_SENSED,
+                       guard_description=QUARTER_CAR_GUARD)
 
 
 @dataclass(frozen=True)

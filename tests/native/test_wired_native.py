@@ -36,7 +36,8 @@ def native(native_fmus, tmp_path_factory):
 
 
 def _both_loops(monkeypatch, runner, chunk=CHUNK):
-    """``runner()`` with the C loop, then with the Python loop (blocks of ``chunk`` rows)."""
+    """``runner(chunk)`` with the C loop, then with the Python loop (blocks of ``chunk``
+    rows)."""
     engaged = []
     original = wired_native.WiredRows.run
 
@@ -45,14 +46,12 @@ def _both_loops(monkeypatch, runner, chunk=CHUNK):
         return original(self, *args)
 
     with monkeypatch.context() as m:
-        m.setattr(wired_master, "CHUNK", chunk)
         m.setattr(wired_native.WiredRows, "run", spy)
-        in_c = runner()
+        in_c = runner(chunk)
     assert engaged, "the C loop did not run"
     with monkeypatch.context() as m:
-        m.setattr(wired_master, "CHUNK", chunk)
         m.setattr(wired_master, "wired_kernel", lambda: None)
-        in_python = runner()
+        in_python = runner(chunk)
     return in_c, in_python
 
 
@@ -82,7 +81,7 @@ def test_the_vehicle_in_c_gives_the_python_loops_rows(native, monkeypatch, vehic
                for c, (law, tau, how) in VEHICLES[vehicle].items()}
     table = vehicle_table(native["VehicleRidePlant"], road, corners)
     experiment = Experiment(road=road, stop_time=1.0, step=STEP)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment))
+    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows))
     assert a.success and len(a.time) == 1001, a.message
     assert np.any(a["actuator_force_fl"]) == (vehicle != "passive")
     _identical(a, b)
@@ -100,7 +99,7 @@ def test_the_quarter_car_in_c_is_the_python_loops_and_master_runs(native, monkey
     plant = native["QuarterCarPlant"]
     table = quarter_car_table(plant, experiment.road, delay, controller,
                               force_interpolation=interpolation)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment))
+    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows))
     assert a.success and len(a.time) == 701, a.message
     _identical(a, b)
     monkeypatch.setattr(loop_module, "kernel", lambda: None)
@@ -133,7 +132,8 @@ def test_a_run_that_stops_early_stops_both_loops_at_the_same_row(native, monkeyp
     controller = make_controller("ft", native, experiment.delay)
     table = quarter_car_table(native["QuarterCarPlant"], experiment.road, experiment.delay,
                               controller)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment), chunk=64)
+    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows),
+                       chunk=64)
     if stop == "diverged":
         assert a.diverged and 2 * 64 < len(a.time) < 2001, a.message  # in the third block
     else:
