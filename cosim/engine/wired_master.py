@@ -58,6 +58,7 @@ from cosim.engine.recorder import Recorder
 from cosim.engine.results import SimulationResult
 from cosim.engine.wired_layout import Window, WiredController, WiredLayout, problems_of_plant
 from cosim.engine.wired_native import WiredRows, wired_kernel
+from cosim.engine.wired_python import PythonRows
 from cosim.engine.wiring import WiringTable
 from cosim.errors import ConfigurationError, FMUStepError
 
@@ -128,10 +129,12 @@ class _Ahead:
         self.make, self.n_steps, self.rows = make, n_steps, rows
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cosim-road")
         self.k_ahead, self.ready = -1, None
+        self.current: Window | None = None
+        """The last window handed out."""
 
     def at(self, k0: int) -> Window:
         """The window from point ``k0``; the next one starts in the thread."""
-        window = self.ready.result() if k0 == self.k_ahead else self.make(k0)
+        window = self.current = self.ready.result() if k0 == self.k_ahead else self.make(k0)
         self.k_ahead = k0 + self.rows
         self.ready = self.pool.submit(self.make, self.k_ahead) \
             if self.k_ahead < self.n_steps else None
@@ -244,13 +247,13 @@ def _finite_row(row, ctrls, lay) -> bool:
 def _loop(table, exp, n_steps, plant, ctrls, lay, recorder, status, rows) -> None:
     """Initialise, step, and hand every row to ``recorder``; ``status`` says what stopped
     the run."""
-    h, t0, limit = exp.step, exp.start_time, exp.divergence_limit
+    h, t0 = exp.step, exp.start_time
     block = np.full((rows + 1, lay.width), math.nan)
     n_out, p0 = len(lay.plant_outputs), 1
     interrupt = _InterruptFlag()
     ahead = _Ahead(lambda k0: Window(table, ctrls, exp, k0, n_steps, rows), n_steps, rows)
     i = k = kept = 0
-    stop = native = None
+    stop = stepper = None
     try:
         win = ahead.at(0)
         inputs = {c.row.force_input: 0.0 for c in ctrls}
@@ -276,74 +279,22 @@ def _loop(table, exp, n_steps, plant, ctrls, lay, recorder, status, rows) -> Non
         if not _finite_row(first, ctrls, lay):  # the initial outputs or commands
             kept, stop = 1, "non-finite"
             return
-        native = _native_rows(exp, n_steps, plant, port, ctrls, lay)
-        if native is not None:
-            i, k, kept, stop = native.run(block, recorder, interrupt, win, ahead.at, rows)
-            return
-        for k in range(n_steps + 1):
-            if i == rows:
-                recorder.extend(block[:rows])
-                block[0] = block[rows]
-                block[1:] = math.nan
-                i = 0
-            if interrupt.raised:
-                kept = i
-                raise KeyboardInterrupt
-            if k - win.k0 >= win.size - 1 and k < n_steps:
-                win = ahead.at(k)
-            row, t, j = block[i], t0 + k * h, k - win.k0
-            kept = i + 1
-            row[0] = t
+        stepper = _native_rows(exp, n_steps, plant, port, ctrls, lay) or \
+            PythonRows(exp, n_steps, port, ctrls, lay)
+        i, k, kept, stop = stepper.run(block, recorder, interrupt, win, ahead.at, rows)
+        if stop == "non-finite":  # the row after the step, its road as every row has it
+            win = ahead.current
             for zr, col in zip(win.heights, lay.road_col):
-                row[col] = zr[j]
-                row[col + 1] = (zr[j + 1] - zr[j]) / h if k < n_steps else 0.0
-            for c, col in zip(ctrls, lay.force_col):
-                row[col + 2] = c.command
-            if not all(abs(row[g]) <= limit for g in lay.guarded):
-                stop = "diverged"
-                break
-            for c, col in zip(ctrls, lay.force_col):
-                row[col], row[col + 1] = c.buffer.push_force(c.command)
-            if k == n_steps:
-                break
-            if not all(math.isfinite(row[col + 1]) for col in lay.road_col):
-                stop = "road"
-                break
-            values = [row[col + d] for col in lay.road_col for d in (0, 1)]
-            values += [row[col + d] for col in lay.force_col for d in (0, 1)]
-            port.set(values, t)
-            for c, cols in zip(ctrls, lay.sensor_cols):
-                if c.port is not None:
-                    c.port.set([row[s] for s in cols], t)
-            port.step(t, h)
-            for c, col, u in zip(ctrls, lay.diag_cols, win.commands):
-                if c.port is None:
-                    c.command = float(u[j + 1])
-                    continue
-                c.port.step(t, h)
-                got = c.port.get(t)
-                c.command = got[0]
-                row[col:col + len(got) - 1] = got[1:]
-            out = port.get(t + h)
-            block[i + 1, p0:p0 + n_out] = out
-            if not (all(map(math.isfinite, out)) and
-                    all(math.isfinite(c.command) for c in ctrls)):
-                i, kept = i + 1, i + 2
-                block[i, 0] = t + h
-                for c, col in zip(ctrls, lay.force_col):
-                    block[i, col + 2] = c.command
-                stop = "non-finite"
-                break
-            i += 1
+                block[i, col] = zr[k + 1 - win.k0]
     except FMUStepError as exc:
-        if native is not None:
-            i, k, kept = native.position
+        if stepper is not None:
+            i, k, kept = stepper.position
         status.update(success=False, message=f"FMU {exc.instance!r} failed at t = "
                                              f"{t0 + k * h:.6g} s: {exc.reason}")
         logger.error("%s", status["message"])
     except KeyboardInterrupt:
-        if native is not None:
-            i, k, kept = native.position
+        if stepper is not None:
+            i, k, kept = stepper.position
         status.update(success=False, message=f"interrupted at t = {t0 + k * h:.6g} s")
         logger.warning("%s", status["message"])
     finally:
