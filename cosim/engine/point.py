@@ -23,10 +23,12 @@ from cosim.engine.controllers import (
     scalar_diagnostics,
 )
 from cosim.engine.experiment import Experiment
-from cosim.engine.master import run
 from cosim.engine.parameters import check_parameters, parameter_defaults
 from cosim.engine.results import SimulationResult
+from cosim.engine.wired_master import run_wired
+from cosim.engine.wiring import quarter_car_table
 from cosim.errors import ConfigurationError, SettingsError
+from cosim.metrics import MetricsAccumulator
 from cosim.roads import make_road
 from fmu_baseline.parameters import GAIN_NAMES
 
@@ -176,9 +178,16 @@ class RunPoint:
         return out
 
 
-def run_point(point: RunPoint, fmus: dict, **run_options) -> SimulationResult:
+def run_point(point: RunPoint, fmus: dict, *, controller_outputs: list[str] | None = None,
+              force_interpolation: str = "linear", **run_options) -> SimulationResult:
     """Run ``point`` with the FMUs ``{model identifier: path}`` (those of
-    :func:`point_fmus`); ``run_options`` go to :func:`cosim.engine.master.run`.
+    :func:`point_fmus`): the quarter car's wiring table
+    (:func:`cosim.engine.wiring.quarter_car_table`) through
+    :func:`cosim.engine.wired_master.run_wired`, with the quarter car's metrics in
+    ``result.metrics``. ``controller_outputs`` are the diagnostics to record (None: all),
+    ``force_interpolation`` how the plant receives the delayed force; ``run_options``
+    (``keep_in_memory``, ``outputs``, ``progress``, ``accumulators``, ``block_rows``) go
+    to ``run_wired``.
 
     The passive controller takes no controller parameters: those of the point are
     ignored for it (a sweep may combine a passive run with gains of the others).
@@ -187,7 +196,11 @@ def run_point(point: RunPoint, fmus: dict, **run_options) -> SimulationResult:
     """
     parameters = dict(point.parameters) if point.controller != "passive" else None
     controller = make_controller(point.controller, fmus, point.delay, parameters)
-    if run_options.get("controller_outputs") == SCALAR_DIAGNOSTICS and parameters is not None:
-        run_options["controller_outputs"] = scalar_diagnostics(point.controller)
-    return run(fmus[PLANT_FMU], point.experiment(), controller=controller,
-               plant_parameters=dict(point.plant_parameters), **run_options)
+    if controller_outputs == SCALAR_DIAGNOSTICS and parameters is not None:
+        controller_outputs = scalar_diagnostics(point.controller)
+    experiment = point.experiment()
+    table = quarter_car_table(fmus[PLANT_FMU], experiment.road, point.delay, controller,
+                              force_interpolation=force_interpolation,
+                              diagnostics=controller_outputs,
+                              plant_parameters=dict(point.plant_parameters))
+    return run_wired(table, experiment, metrics=MetricsAccumulator, **run_options)

@@ -22,8 +22,7 @@ import pytest
 
 from cosim.cli import common
 from cosim.cli.main import main
-from cosim.engine import loop as loop_module
-from cosim.engine import native_loop
+from cosim.engine import wired_master, wired_native
 from cosim.engine.fmi3_slave import TERMINATED, RawStep3, references, scalar_variables
 from cosim.engine.fmu_instance import FMUInstance
 from cosim.engine.point import RunPoint, run_point
@@ -122,16 +121,18 @@ def test_a_baseline_runs_its_fmi3_variant_with_the_results_of_fmi2(fmu_dir, tmp_
 
 
 def test_the_python_loop_runs_fmi3_with_the_c_loops_rows(native3_fmus, monkeypatch):
-    if native_loop.kernel() is None:
+    """run_point's master (run_wired) with the FMI 3.0 FMUs: its C loop and its Python
+    loop give the same rows."""
+    if wired_native.wired_kernel() is None:
         pytest.skip("the C loop could not be built here")
     point = RunPoint(road="rough-lane", controller="ft", delay=0.0405, stop_time=0.6)
-    engaged, original = [], native_loop.NativeRows.step_block
+    engaged, original = [], wired_native.WiredRows.run
     with monkeypatch.context() as m:
-        m.setattr(native_loop.NativeRows, "step_block",
+        m.setattr(wired_native.WiredRows, "run",
                   lambda self, *args: engaged.append(1) or original(self, *args))
         in_c = run_point(point, native3_fmus, block_rows=250)
     assert engaged, "the C loop did not run"
-    monkeypatch.setattr(loop_module, "kernel", lambda: None)
+    monkeypatch.setattr(wired_master, "wired_kernel", lambda: None)
     in_python = run_point(point, native3_fmus, block_rows=250)
     assert in_c.success and in_python.success and len(in_c.time) == 601
     for name, x in in_c.signals.items():
