@@ -82,7 +82,7 @@ class Recorder:
         for acc in self.accumulators:
             acc.update(block[:, 0], block[:, 1:])
         if self.keep_in_memory:  # by column: arrays() then hands out contiguous rows
-            self._kept.append(np.ascontiguousarray(block.T))
+            self._kept.append(np.array(block.T, order="C"))  # a copy, also of one row
         self.rows_written += len(block)
 
     def close(self) -> None:

@@ -38,6 +38,9 @@ __all__ = ["VEHICLE_FMU", "run_vehicle", "vehicle_experiment"]
 
 #: The model identifier of the full-vehicle plant (built by ``build_vehicle_fmu``).
 VEHICLE_FMU = "VehicleRidePlant"
+#: Rows of a block (handed to the files, the metrics and the progress at once): the blocks
+#: the vehicle's results and metrics were recorded with (the quarter car's are 8192).
+BLOCK_ROWS = 4096
 
 
 def _per_corner(value, what: str) -> dict:
@@ -181,7 +184,8 @@ def run_vehicle(fmus: Mapping[str, str | Path], road: str = "bump", *,
             written += csv_file(csv)(columns, units, descriptions)
         return [*written, _Feed([made["metrics"], *extra], progress)]
 
-    result = run_wired(table, experiment, keep_in_memory=keep_in_memory, outputs=files)
+    result = run_wired(table, experiment, keep_in_memory=keep_in_memory, outputs=files,
+                       block_rows=BLOCK_ROWS)
     result.metrics = made["metrics"].result(
         diverged=result.diverged, diverged_time=result.diverged_time, success=result.success,
         message=result.message)

@@ -55,7 +55,10 @@ class WiredController:
                      for i in fed if i not in inputs]
         problems += [f"Controller {row.name!r}: the plant has no output {o!r} (a sensor)."
                      for o, _ in row.sensors if o not in plant_outputs]
-        check_no_feedthrough(self.fmu, row.force_output)
+        try:
+            check_no_feedthrough(self.fmu, row.force_output)
+        except ConfigurationError as exc:
+            problems.append(str(exc))
         available = [n for n in self.fmu.names_with("output") if n != row.force_output]
         if row.diagnostics is None:
             self.diagnostics = available
@@ -136,9 +139,10 @@ def problems_of_plant(plant: FMUInstance, table: WiringTable) -> list[str]:
 
 def _values(function, t: np.ndarray, what: str) -> np.ndarray:
     """``function(t)`` as one float per time (a constant repeated)."""
-    values = np.ascontiguousarray(function(t), dtype=float)
+    values = np.asarray(function(t), dtype=float)
     if values.ndim == 0:
         values = np.full(t.shape, float(values))
+    values = np.ascontiguousarray(values)  # the C loop reads it by address
     if values.shape != t.shape:
         raise ConfigurationError(f"The {what} must give one value per time; for {t.size} "
                                  f"times it gave shape {values.shape}.")

@@ -134,7 +134,8 @@ class _Ahead:
 
     def at(self, k0: int) -> Window:
         """The window from point ``k0``; the next one starts in the thread."""
-        window = self.current = self.ready.result() if k0 == self.k_ahead else self.make(k0)
+        ready = self.ready if k0 == self.k_ahead else None
+        window = self.current = ready.result() if ready is not None else self.make(k0)
         self.k_ahead = k0 + self.rows
         self.ready = self.pool.submit(self.make, self.k_ahead) \
             if self.k_ahead < self.n_steps else None
@@ -298,10 +299,12 @@ def _loop(table, exp, n_steps, plant, ctrls, lay, recorder, status, rows) -> Non
         status.update(success=False, message=f"interrupted at t = {t0 + k * h:.6g} s")
         logger.warning("%s", status["message"])
     finally:
-        interrupt.restore()
-        ahead.close()
-        _end(block, i, stop, exp, table, lay, ctrls, status)
-        recorder.extend(block[:kept])
+        try:  # the rows so far, Ctrl-C still a flag while they are handed on
+            _end(block, i, stop, exp, table, lay, ctrls, status)
+            recorder.extend(block[:kept])
+        finally:
+            interrupt.restore()
+            ahead.close()
 
 
 def _native_rows(exp, n_steps, plant, port, ctrls, lay) -> WiredRows | None:

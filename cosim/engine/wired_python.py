@@ -58,7 +58,8 @@ class PythonRows:
                 recorder.extend(block[:chunk])
                 block[0] = block[chunk]
                 block[1:] = math.nan
-                window = windows(k)
+                if k < n_steps:  # the stop time's point is the last window's, as in C
+                    window = windows(k)
             m = min(chunk, n_steps + 1 - k)  # the rows of this block
             road_stop = self._prepare(block, window, k, m)
             ended = self._block(block, interrupt, window, k, m, road_stop)
@@ -69,11 +70,12 @@ class PythonRows:
     def _prepare(self, block, window, k0: int, m: int) -> int:
         """The time and the roads of the block's ``m`` rows from point ``k0``, as the C
         loop writes them row by row; the point of the first non-finite road slope, or -1."""
-        h, lay = self.exp.step, self.lay
+        h, lay, off = self.exp.step, self.lay, k0 - window.k0
         block[:m, 0] = self.exp.start_time + np.arange(k0, k0 + m) * h
         first = -1
         for z, col in zip(window.heights, lay.road_col):
-            slope = np.diff(z[:m + 1]) / h  # one per step (none for the stop time)
+            z = z[off:off + m + 1]
+            slope = np.diff(z) / h  # one per step (none for the stop time)
             block[:m, col] = z[:m]
             block[:len(slope), col + 1] = slope
             if len(slope) < m:
@@ -106,7 +108,8 @@ class PythonRows:
                   for c in self.ctrls]
         commands = [c.command for c in self.ctrls]
         n_ctrls = range(len(self.ctrls))
-        opened = [(n, u.tolist()) for n, u in enumerate(window.commands) if u is not None]
+        opened = [(n, u[k0 - window.k0:].tolist()) for n, u in enumerate(window.commands)
+                  if u is not None]
         fmus = []
         for n, (c, cols) in enumerate(zip(self.ctrls, lay.sensor_cols)):
             if c.port is None:
