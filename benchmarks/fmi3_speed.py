@@ -4,10 +4,11 @@ C loop and in the Python loop, alternating in one invocation (issue 22, item 3).
 A 10 s run (finite-time law, 64 rules, rough-lane, tau = 40 ms, h = 1 ms, every controller
 output recorded, as ``cosim run --record-weights`` does), ``--repeat`` rounds, each running
 in turn (the order reversed every other round) FMI 2.0 and FMI 3.0 with the C loop
-(:mod:`cosim.engine.native_loop`) and with it turned off (the master's Python loop, where
-FMI 3.0 costs one Python call more per FMI call). It prints the loop's thread CPU time
-(``Loop.step_block`` alone) per step, the best of the rounds and the ratios FMI 3 / FMI 2,
-and whether the results of the two versions are the same bits.
+(:mod:`cosim.engine.wired_native`) and with it turned off (the master's Python loop,
+:mod:`cosim.engine.wired_python`, where FMI 3.0 costs one Python call more per FMI call).
+It prints the loop's thread CPU time (``WiredRows.run`` or ``PythonRows.run`` alone) per
+step, the best of the rounds and the ratios FMI 3 / FMI 2, and whether the results of the
+two versions are the same bits.
 
 Run: ``python benchmarks/fmi3_speed.py [--repeat 5]``. A benchmark: nothing is asserted
 about the times.
@@ -25,31 +26,41 @@ import numpy as np
 
 from cosim.build.native import build_native_all
 from cosim.build.native_fmi3 import build_native3_all
-from cosim.engine import loop as loop_module
+from cosim.engine import wired_master
 from cosim.engine.point import RunPoint, run_point
+from cosim.engine.wired_native import WiredRows
+from cosim.engine.wired_python import PythonRows
 
 POINT = RunPoint(road="rough-lane", controller="ft", delay=0.04, stop_time=10.0)
 CASES = (("2", "C"), ("3", "C"), ("2", "Python"), ("3", "Python"))
+#: The master's two loops (the rows of a run, its initialisation excluded).
+LOOPS = (WiredRows, PythonRows)
 
 
 def one_run(fmus: dict, loop: str):
     """The loop's thread CPU time [s] of one run, and the result."""
-    kernel, step_block, spent = loop_module.kernel, loop_module.Loop.step_block, [0.0]
+    kernel, spent = wired_master.wired_kernel, [0.0]
+    originals = {cls: cls.run for cls in LOOPS}
 
-    def timed(self, *args):
-        start = time.thread_time()
-        try:
-            return step_block(self, *args)
-        finally:
-            spent[0] += time.thread_time() - start
+    def timed(original):
+        def run(self, *args):
+            start = time.thread_time()
+            try:
+                return original(self, *args)
+            finally:
+                spent[0] += time.thread_time() - start
+        return run
 
     if loop == "Python":
-        loop_module.kernel = lambda: None
-    loop_module.Loop.step_block = timed
+        wired_master.wired_kernel = lambda: None
+    for cls, original in originals.items():
+        cls.run = timed(original)
     try:
         result = run_point(POINT, fmus)
     finally:
-        loop_module.kernel, loop_module.Loop.step_block = kernel, step_block
+        wired_master.wired_kernel = kernel
+        for cls, original in originals.items():
+            cls.run = original
     if not result.success:
         raise SystemExit(f"the run failed: {result.message}")
     return spent[0], result

@@ -5,10 +5,11 @@ Default: a 10 s run (finite-time law, 64 rules, rough-lane, tau = 40 ms, h = 1 m
 controller output recorded, as ``cosim run`` does) in this process, ``--repeat`` rounds,
 each round running, in turn (the order swapped every round), the Python plant and
 controller, the native ones, and the native ones with the C loop turned off
-(``native-py``: the master's Python loop, :mod:`cosim.engine.native_loop`). It prints per
-run the whole run's wall time (loading the FMUs included) and the loop's (``Loop.step_block``
-alone) in wall and in thread CPU time, per step and as a real-time factor, then the best of
-the rounds and the ratios python / native. Wall time counts the time this thread waits for a
+(``native-py``: the master's Python loop, :mod:`cosim.engine.wired_python`). It prints per
+run the whole run's wall time (loading the FMUs included) and the loop's (``WiredRows.run``
+or ``PythonRows.run`` alone) in wall and in thread CPU time, per step and as a real-time
+factor, then the best of the rounds and the ratios python / native. Wall time counts the
+time this thread waits for a
 core on a loaded machine; the CPU time does not.
 
 ``--long`` also drives ``benchmarks/long_drive_memory.py --flavours python,native`` (fresh
@@ -32,8 +33,10 @@ from pathlib import Path
 
 from cosim.build.fmus import build_all
 from cosim.build.native import build_native_all
-from cosim.engine import loop as loop_module
+from cosim.engine import wired_master
 from cosim.engine.point import RunPoint, run_point
+from cosim.engine.wired_native import WiredRows
+from cosim.engine.wired_python import PythonRows
 
 HERE = Path(__file__).resolve().parent
 POINT = RunPoint(road="rough-lane", controller="ft", delay=0.04, stop_time=10.0)
@@ -41,42 +44,47 @@ FLAVOURS = ("python", "native", "native-py")
 
 
 class LoopClock:
-    """Wall and thread CPU time spent in ``Loop.step_block`` (patched while measuring)."""
+    """Wall and thread CPU time spent in the master's loop, ``WiredRows.run`` or
+    ``PythonRows.run`` (patched while measuring)."""
 
     def __init__(self):
         self.wall = self.cpu = 0.0
-        self.original = loop_module.Loop.step_block
+        self.originals = {cls: cls.run for cls in (WiredRows, PythonRows)}
 
     def __enter__(self):
-        clock, original = self, self.original
+        clock = self
 
-        def timed(loop, *args):
-            w, c = time.perf_counter(), time.thread_time()
-            try:
-                return original(loop, *args)
-            finally:
-                clock.wall += time.perf_counter() - w
-                clock.cpu += time.thread_time() - c
+        def timed(original):
+            def run(rows, *args):
+                w, c = time.perf_counter(), time.thread_time()
+                try:
+                    return original(rows, *args)
+                finally:
+                    clock.wall += time.perf_counter() - w
+                    clock.cpu += time.thread_time() - c
+            return run
 
-        loop_module.Loop.step_block = timed
+        for cls, original in self.originals.items():
+            cls.run = timed(original)
         return self
 
     def __exit__(self, *exc):
-        loop_module.Loop.step_block = self.original
+        for cls, original in self.originals.items():
+            cls.run = original
 
 
 def one_run(flavour: str, fmus: dict) -> dict:
     """Whole-run wall time and the loop's wall and CPU time of one run, in seconds."""
-    kernel = loop_module.kernel
+    kernel = wired_master.wired_kernel
     if flavour == "native-py":
-        loop_module.kernel = lambda: None
+        wired_master.wired_kernel = lambda: None
     try:
         with LoopClock() as clock:
             start = time.perf_counter()
             result = run_point(POINT, fmus)
             whole = time.perf_counter() - start
     finally:
-        loop_module.kernel = kernel
+        wired_master.wired_kernel = kernel
     if not result.success:
         raise SystemExit(f"the {flavour} run failed: {result.message}")
     return {"whole": whole, "loop": clock.wall, "loop_cpu": clock.cpu}

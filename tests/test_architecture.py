@@ -113,7 +113,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_walk_sees_the_modules_and_their_imports():
     graph = _graph()
     assert len(MODULES) > 60
-    assert "cosim.engine.master" in graph["cosim.engine.point"]
+    assert "cosim.engine.wired_master" in graph["cosim.engine.point"]
     assert "cosim.roads.iso8608" in graph["cosim.roads.paper"]  # `from cosim.roads import iso8608`
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 

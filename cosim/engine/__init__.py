@@ -7,8 +7,13 @@ named settings (:mod:`cosim.engine.point`).
 module             what it holds
 =================  ==================================================================
 ``experiment``     :class:`Experiment`, :class:`ControllerFMU`, :class:`ForceCommand`
-``master``         :func:`run`: one co-simulation, its coupling scheme
-``loop``           the stepping loop, a block of points at a time
+``master``         :func:`run`: one quarter-car co-simulation, its coupling scheme
+``wiring``         the wiring table: what feeds which input (quarter car, full vehicle)
+``wired_master``   :func:`run_wired`: the master for one plant and N controllers
+``wired_layout``   its pieces: controller rows, the result's columns, the blocks ahead
+``wired_python``   its stepping loop in Python, a block of points at a time
+``wired_native``   the same loop in C (``native_loop``: the compiled ``block_loop.c``)
+``connections``    the names the quarter car's master connects
 ``fmu_instance``   one FMU instance through fmpy, raw FMI calls for the loop
 ``delay``          the input-delay buffer between controller and plant
 ``recorder``       rows in memory or streamed to CSV; ``results``: the result object

@@ -1,4 +1,4 @@
-"""The master steps a block of communication points at a time (cosim.engine.loop): the
+"""The master steps a block of communication points at a time (cosim.engine.wired_master): the
 result must not depend on where the blocks end, and a run that stops inside a later block
 must end exactly where a check at every step would end it."""
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
-from cosim.engine.loop import BLOCK_ROWS
 from cosim.engine.master import run
 from cosim.engine.plain_loop import run_plain
+from cosim.engine.wired_master import BLOCK_ROWS
 from cosim.errors import ConfigurationError
 from cosim.roads import BumpRoad, make_road
 from fmu_controller.parameters import ControllerParameters

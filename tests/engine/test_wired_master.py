@@ -1,19 +1,18 @@
 """The master for N controllers (cosim.engine.wired_master) through its wiring table
-(cosim.engine.wiring): the quarter car is its N = 1 case, bit for bit the result of
-cosim.engine.master.run; the full vehicle runs with four controllers, each with its own
-delay, symmetric left and right on equal roads."""
+(cosim.engine.wiring): the quarter car is its N = 1 case (the plain loop's rows); the full
+vehicle runs with four controllers, each with its own delay, symmetric left and right on
+equal roads."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-import cosim.engine.loop
 from cosim.build.vehicle import build_vehicle_fmu
 from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
-from cosim.engine.master import run
 from cosim.engine.outputs import csv_file
+from cosim.engine.plain_loop import run_plain
 from cosim.engine.wired_master import run_wired
 from cosim.engine.wiring import (
     ControllerWiring,
@@ -26,6 +25,7 @@ from cosim.engine.wiring import (
 from cosim.errors import ConfigurationError
 from cosim.roads import FlatRoad, make_road
 from cosim.roads.vehicle import CORNERS, make_vehicle_road
+from fmu_controller.parameters import ControllerParameters
 
 pytestmark = pytest.mark.integration
 
@@ -34,43 +34,26 @@ WHEELBASE, TRACK = 2.8, 1.6
 STEP = 1e-3
 
 
-def _same_rows(old, new):
-    """Every column of ``old`` in ``new``, bit for bit (NaN where NaN)."""
-    assert set(old.signals) == set(new.signals)
-    np.testing.assert_array_equal(old.time, new.time)
-    for name in old.signals:
-        np.testing.assert_array_equal(old[name], new[name], err_msg=name)
-
-
 @pytest.fixture(scope="module")
 def vehicle_fmu(tmp_path_factory):
     return build_vehicle_fmu(tmp_path_factory.mktemp("vehicle"))
 
 
-@pytest.mark.parametrize("law", ["ft", "emod", "skyhook", "passive"])
-@pytest.mark.parametrize("delay", [0.0, 0.04, 0.0405])
-def test_the_quarter_car_is_the_n1_case_bit_for_bit(flavour_fmus, law, delay,
-                                                     monkeypatch):
-    """The Python loop of master.run (its C loop switched off), the plant and the
-    controller (the baseline controller for skyhook) of either flavour."""
-    monkeypatch.setattr(cosim.engine.loop, "kernel", lambda: None)
+@pytest.mark.parametrize("law, delay", [("ft", 0.0), ("ft", 0.0405), ("passive", 0.04)])
+def test_the_quarter_car_as_its_n1_case_gives_the_plain_loops_rows(fmus, law, delay):
+    """N = 1 with the Python FMUs: the rows of the cores in a plain Python loop
+    (cosim.engine.plain_loop), to the round-off of the FMI layer."""
     experiment = Experiment(road=make_road("rough-lane"), stop_time=0.3, delay=delay)
-    controller = make_controller(law, flavour_fmus, delay)
-    plant = flavour_fmus["QuarterCarPlant"]
-    old = run(plant, experiment, controller=controller)
-    new = run_wired(quarter_car_table(plant, experiment.road, delay, controller), experiment)
-    assert old.success and new.success, (old.message, new.message)
-    _same_rows(old, new)
-
-
-def test_the_n1_case_holds_with_the_held_force_and_chosen_diagnostics(fmus):
-    experiment = Experiment(road=make_road("bump"), stop_time=0.3, delay=0.02)
-    controller = make_controller("ft", fmus, 0.02)
-    options = dict(force_interpolation="hold", controller_outputs=["S", "e_u"])
-    old = run(fmus["QuarterCarPlant"], experiment, controller=controller, **options)
-    table = quarter_car_table(fmus["QuarterCarPlant"], experiment.road, 0.02, controller,
-                              force_interpolation="hold", diagnostics=["S", "e_u"])
-    _same_rows(old, run_wired(table, experiment))
+    controller = make_controller(law, fmus, delay)
+    table = quarter_car_table(fmus["QuarterCarPlant"], experiment.road, delay, controller)
+    wired = run_wired(table, experiment)
+    plain = run_plain(experiment, ControllerParameters(tau_nominal=delay)
+                      if law == "ft" else None)
+    assert wired.success and len(wired.time) == 301, wired.message
+    for name in ("body_displacement", "body_acceleration", "tire_force", "actuator_force",
+                 "actuator_force_delayed", "actuator_force_delayed_rate"):
+        np.testing.assert_allclose(wired[name], plain[name], rtol=1e-13, atol=1e-12,
+                                   err_msg=name)
 
 
 def _vehicle(vehicle_fmu, road, corners, stop_time=1.5, **kwargs):
@@ -171,16 +154,21 @@ def test_wiring_names_the_fmus_lack_are_refused_before_the_run(fmus):
 
 
 def test_an_open_loop_command_per_row_and_a_divergence_stop(fmus):
-    """An open-loop row drives the plant like master.run's; a run beyond the divergence
-    limit stops there as master.run's does."""
+    """An open-loop row's command reaches the plant 13 steps later (tau = 13 h), sample
+    for sample; a run beyond the divergence limit stops at the first row beyond it."""
     experiment = Experiment(road=make_road("bump"), stop_time=0.5, delay=0.013,
                             divergence_limit=0.08)
     force = ForceCommand(lambda t: 2000.0 * np.sin(40.0 * t), name="sine")
-    old = run(fmus["QuarterCarPlant"], experiment, controller=force)
-    new = run_wired(quarter_car_table(fmus["QuarterCarPlant"], experiment.road, 0.013, force),
-                    experiment)
-    assert old.diverged and new.diverged and old.diverged_time == new.diverged_time
-    _same_rows(old, new)
+    result = run_wired(quarter_car_table(fmus["QuarterCarPlant"], experiment.road, 0.013,
+                                         force), experiment)
+    assert result.diverged and result.diverged_time == result.time[-1]
+    beyond = np.maximum(np.abs(result["body_displacement"]),
+                        np.abs(result["suspension_stroke"])) > 0.08
+    assert beyond[-1] and not beyond[:-1].any()
+    np.testing.assert_array_equal(result["actuator_force"], 2000.0 * np.sin(40.0 * result.time))
+    delayed = result["actuator_force_delayed"][:-1]  # the last row: no step follows
+    np.testing.assert_array_equal(delayed[13:], result["actuator_force"][:len(delayed) - 13])
+    np.testing.assert_array_equal(delayed[:13], 0.0)
 
 
 def test_run_vehicle_by_names_writes_the_vehicles_columns(vehicle_fmu, native_fmus,

@@ -106,8 +106,7 @@ def test_the_controller_inputs_come_first_in_the_plants_order(plant_fmu, baselin
 
 
 def test_a_controller_input_without_a_plant_output_of_its_name_is_refused(plant_fmu, fmus):
-    with pytest.raises(ConfigurationError, match="has input.s. u that no output of "
-                                                 "QuarterCarPlant.fmu is named like"):
+    with pytest.raises(ConfigurationError, match="the plant has no output 'u' .a sensor."):
         run(plant_fmu, Experiment(road=BumpRoad(), stop_time=0.01),
             controller=ControllerFMU(fmus["InputDelay"], {}))
 

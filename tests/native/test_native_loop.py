@@ -1,14 +1,15 @@
-"""The master's loop in C (cosim.engine.native_loop) gives the rows of the Python loop, bit
-for bit, with the native FMUs: over several blocks, at every kind of delay and force
-interpolation, and where a run stops early (divergence, the end of a finite road)."""
+"""The quarter car's runs (run_point, master.run: run_wired's N = 1 case) in the master's C
+loop (cosim.engine.wired_native over cosim.engine.native_loop) give the rows of its Python
+loop (cosim.engine.wired_python), bit for bit, with the native FMUs: over several blocks,
+at every kind of delay and force interpolation, and where a run stops early (divergence,
+the end of a finite road, a failed call)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cosim.engine import loop as loop_module
-from cosim.engine import native_loop
+from cosim.engine import native_loop, wired_master, wired_native
 from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import Experiment
 from cosim.engine.master import run
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.integration
 
 @pytest.fixture(scope="module")
 def both(fmus, native_fmus):
-    if native_loop.kernel() is None:
+    if wired_native.wired_kernel() is None:
         pytest.skip("the C loop could not be built here")
     return {**fmus, **native_fmus}
 
@@ -28,18 +29,18 @@ def both(fmus, native_fmus):
 def _both_loops(monkeypatch, runner):
     """``runner()`` with the C loop, then with the Python loop."""
     engaged = []
-    original = native_loop.NativeRows.step_block
+    original = wired_native.WiredRows.run
 
     def spy(self, *args):
         engaged.append(True)
         return original(self, *args)
 
     with monkeypatch.context() as m:
-        m.setattr(native_loop.NativeRows, "step_block", spy)
+        m.setattr(wired_native.WiredRows, "run", spy)
         in_c = runner()
     assert engaged, "the C loop did not run"
     with monkeypatch.context() as m:
-        m.setattr(loop_module, "kernel", lambda: None)
+        m.setattr(wired_master, "wired_kernel", lambda: None)
         in_python = runner()
     return in_c, in_python
 
@@ -95,18 +96,15 @@ def test_a_road_that_ends_stops_both_loops_at_the_same_row(both, monkeypatch):
 
 
 def test_the_switch_turns_the_c_loop_off(monkeypatch):
-    native_loop.kernel.cache_clear()
+    assert native_loop.library() is not None or wired_native.wired_kernel() is None
     monkeypatch.setenv(native_loop.SWITCH, "0")
-    try:
-        assert native_loop.kernel() is None
-    finally:
-        native_loop.kernel.cache_clear()
+    assert native_loop.library() is None and wired_native.wired_kernel() is None
 
 
 def test_a_long_run_over_several_blocks_is_the_same_in_c(both, monkeypatch):
     point = RunPoint(road="iso8608-C", delay=0.04, stop_time=10.0)
     a, b = _both_loops(monkeypatch, lambda: run_point(point, both))
-    assert len(a.time) == 10001 > loop_module.BLOCK_ROWS
+    assert len(a.time) == 10001 > wired_master.BLOCK_ROWS
     _identical(a, b)
 
 

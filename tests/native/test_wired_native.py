@@ -1,8 +1,8 @@
 """The wired master's loop in C (cosim.engine.wired_native, cosim_step_wired of
 native/block_loop.c) gives the rows of its Python loop bit for bit, with native FMUs: the
 full vehicle with four ft controllers, with a different law and delay per corner, passive;
-the quarter car as its N = 1 case (also equal to cosim.engine.master.run); and where a run
-stops early (divergence, a failed FMU call, Ctrl-C)."""
+and where a run stops early (divergence, a failed FMU call, Ctrl-C). The quarter car as
+its N = 1 case: tests/native/test_native_loop.py."""
 
 from __future__ import annotations
 
@@ -10,11 +10,9 @@ import numpy as np
 import pytest
 
 from cosim.build.vehicle import build_vehicle_fmu
-from cosim.engine import loop as loop_module
 from cosim.engine import native_loop, wired_master, wired_native
 from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import Experiment
-from cosim.engine.master import run
 from cosim.engine.wired_master import run_wired
 from cosim.engine.wiring import Corner, quarter_car_table, vehicle_table
 from cosim.roads import BumpRoad, make_road
@@ -85,28 +83,6 @@ def test_the_vehicle_in_c_gives_the_python_loops_rows(native, monkeypatch, vehic
     assert a.success and len(a.time) == 1001, a.message
     assert np.any(a["actuator_force_fl"]) == (vehicle != "passive")
     _identical(a, b)
-
-
-@pytest.mark.parametrize("delay, interpolation",
-                         [(0.0, "linear"), (0.04, "linear"), (0.0405, "linear"),
-                          (0.02, "hold")])
-def test_the_quarter_car_in_c_is_the_python_loops_and_master_runs(native, monkeypatch, delay,
-                                                                   interpolation):
-    """N = 1: the C loop's rows are the wired Python loop's and those of master.run (its
-    Python loop), bit for bit."""
-    experiment = Experiment(road=make_road("rough-lane"), stop_time=0.7, delay=delay)
-    controller = make_controller("ft", native, delay)
-    plant = native["QuarterCarPlant"]
-    table = quarter_car_table(plant, experiment.road, delay, controller,
-                              force_interpolation=interpolation)
-    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows))
-    assert a.success and len(a.time) == 701, a.message
-    _identical(a, b)
-    monkeypatch.setattr(loop_module, "kernel", lambda: None)
-    old = run(plant, experiment, controller=controller, force_interpolation=interpolation)
-    assert set(old.signals) == set(a.signals)
-    for name in old.signals:
-        np.testing.assert_array_equal(old[name], a[name], err_msg=name)
 
 
 class _RoadJumpingAt(BumpRoad):

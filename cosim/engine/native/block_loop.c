@@ -1,21 +1,20 @@
 /*
- * block_loop.c - the hot loop of cosim.engine.loop.Loop.step_block in C, for two FMUs
- * that are not pythonfmu FMUs (the native plant and controller).
+ * block_loop.c - the loop of the master (cosim.engine.wired_master.run_wired: one plant
+ * and N controllers through a wiring table, the quarter car its N = 1 case) in C, for
+ * FMUs that are not pythonfmu FMUs.
  *
  * It does, step for step and in the same order, what the Python loop does: record the
- * command, check divergence, push the command into the delay line (a ring of the same
+ * commands, check divergence, push each command into its delay line (a ring of the same
  * n + 2 samples as fmu_common.delay_line.DelayLine, with the same arithmetic), set the
- * plant's and the controller's inputs from the block, step both, read the next command
+ * plant's and the controllers' inputs from the block, step them, read the next commands
  * and the next plant outputs. Built with -std=c99 -ffp-contract=off, so every sum and
  * product rounds as Python's floats do: the results are the Python loop's, bit for bit.
  * It calls the FMUs' functions through the pointers the caller gives; no global state.
  * Each FMU is FMI 2.0 (fmi2SetReal, fmi2GetReal, fmi2DoStep) or FMI 3.0 (fmi3SetFloat64,
  * fmi3GetFloat64, fmi3DoStep, whose value references may be arrays of several values); the
  * port has the one set of pointers and NULL for the other.
- *
- * Below it, cosim_step_wired: the loop of the master for N controllers
- * (cosim.engine.wired_master), with the same ports, FMI calls and delay line.
  */
+
 #include <math.h>
 #include <stdbool.h>
 #include <stddef.h>
@@ -50,16 +49,7 @@ typedef struct {
     int ramps;
 } Line;
 
-/* What the loop keeps across calls; the layout of a block row (cosim.engine.loop). */
-typedef struct {
-    Port plant, ctrl;
-    double t0, h, limit;
-    long n_steps, road_stop, width;
-    long x1, stroke, road, delayed, rate, force, next, plant_col;
-    Line line;
-} Loop;
-
-/* What stopped cosim_step_rows (besides reaching its last row). */
+/* What stopped cosim_step_wired (besides reaching its last row). */
 enum { RAN = 0, DONE = 1, DIVERGED = 2, ROAD = 3, FAILED = 4 };
 /* Which call failed. */
 enum { P_SET = 0, C_SET = 1, P_STEP = 2, C_STEP = 3, C_GET = 4, P_GET = 5 };
@@ -108,66 +98,6 @@ static void push(Line *l, double u, double *delayed, double *rate) {
     }
     *delayed = (1.0 - f) * a + f * at(l, 0);
     *rate = l->whole_steps ? ((1.0 - f) * at(l, 2) + f * a - *delayed) / l->delay_h : 0.0;
-}
-
-/*
- * Rows i0 .. i1 - 1 of the block `cell` whose row 0 is point k0. `*command` is U at
- * row i0 on entry and at the row reached on return. Returns the rows finished; `*event`
- * says why it returned (RAN, DONE, DIVERGED, ROAD, or FAILED + 8 * call + 64 * status).
- */
-long cosim_step_rows(Loop *l, double *cell, long k0, long i0, long i1, double *command,
-                     long *event) {
-    const double h = l->h;
-    double u = *command;
-    long i;
-    int s;
-    *event = RAN;
-    for (i = i0; i < i1; ++i) {
-        const long k = k0 + i;
-        const double t = l->t0 + (double)k * h;
-        double *row = cell + i * l->width;
-        row[l->force] = u;
-        if (!(fabs(row[l->x1]) <= l->limit && fabs(row[l->stroke]) <= l->limit)) {
-            *event = DIVERGED;
-            break;
-        }
-        push(&l->line, u, &row[l->delayed], &row[l->rate]);
-        if (k == l->n_steps) {
-            *event = DONE;
-            break;
-        }
-        if (k == l->road_stop) {
-            *event = ROAD;
-            break;
-        }
-        if ((s = set_inputs(&l->plant, row + l->road)) > 1) {
-            *event = FAILED + 8 * P_SET + 64 * s;
-            break;
-        }
-        if ((s = set_inputs(&l->ctrl, row + l->plant_col)) > 1) {
-            *event = FAILED + 8 * C_SET + 64 * s;
-            break;
-        }
-        if ((s = step(&l->plant, t, h)) > 1) {
-            *event = FAILED + 8 * P_STEP + 64 * s;
-            break;
-        }
-        if ((s = step(&l->ctrl, t, h)) > 1) {
-            *event = FAILED + 8 * C_STEP + 64 * s;
-            break;
-        }
-        if ((s = get_outputs(&l->ctrl, row + l->next)) > 1) {
-            *event = FAILED + 8 * C_GET + 64 * s;
-            break;
-        }
-        u = row[l->next];
-        if ((s = get_outputs(&l->plant, row + l->width + l->plant_col)) > 1) {
-            *event = FAILED + 8 * P_GET + 64 * s;
-            break;
-        }
-    }
-    *command = u;
-    return *event == RAN ? i : i + 1;
 }
 
 /*
