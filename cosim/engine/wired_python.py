@@ -21,6 +21,8 @@ import math
 
 import numpy as np
 
+from cosim.errors import FMUStepError
+
 __all__ = ["PythonRows"]
 
 
@@ -101,7 +103,7 @@ class PythonRows:
                            + [col + d for col in lay.force_col for d in (0, 1)])
         if not plant_in.adjacent:
             p_in.value = plant_in.address
-        n_out, guarded = len(lay.plant_outputs), lay.guarded
+        n_out, guarded, isfinite = len(lay.plant_outputs), lay.guarded, math.isfinite
         forces = [col + 2 for col in lay.force_col]  # each row's actuator_force
         delayed = lay.force_col
         pushes = [c.buffer.push_ramp if c.buffer.force_ramps else c.buffer.push_force
@@ -118,6 +120,7 @@ class PythonRows:
             c_in = ctypes.c_void_p(None if source.adjacent else source.address)
             fmus.append((n, q, q.set_raw, q.step_raw, q.get_raw, q.component, q.vr_in, q.n_in,
                          q.vr_out, q.n_out, c_in, ctypes.c_void_p(), source, 8 * forces[n]))
+        i = 0
         try:
             for i in range(m):
                 k = k0 + i
@@ -126,19 +129,17 @@ class PythonRows:
                 if interrupt.raised:
                     self.position = (i, k, i)
                     raise KeyboardInterrupt
-                for n in n_ctrls:
-                    cell[j + forces[n]] = commands[n]
+                for n in n_ctrls:  # (a diverged row's delayed force is NaN'ed after)
+                    u = commands[n]
+                    cell[j + forces[n]] = u
+                    cell[j + delayed[n]], cell[j + delayed[n] + 1] = pushes[n](u)
                 for g in guarded:
                     if not abs(cell[j + g]) <= limit:
                         return i, k, i + 1, "diverged"
-                for n in n_ctrls:
-                    cell[j + delayed[n]], cell[j + delayed[n] + 1] = pushes[n](commands[n])
                 if k == n_steps:
                     return i, k, i + 1, None
                 if k == road_stop:
                     return i, k, i + 1, "road"
-                # From here on a failure keeps this row: its inputs are set.
-                self.position = (i, k, i + 1)
                 t_arg.value = t
                 if plant_in.adjacent:
                     p_in.value = address + plant_in.offset
@@ -178,12 +179,18 @@ class PythonRows:
                 if status > 1:
                     port.check("getReal", status, t + h)
                 nxt = j + width
-                if not (all(map(math.isfinite, cell[nxt + 1:nxt + 1 + n_out]))
-                        and all(map(math.isfinite, commands))):
+                # A sum is finite when every term is (a finite sum beyond 1.8e308 is
+                # checked term by term).
+                if not (isfinite(sum(cell[nxt + 1:nxt + 1 + n_out]) + sum(commands))
+                        or all(map(isfinite, cell[nxt + 1:nxt + 1 + n_out]))
+                        and all(map(isfinite, commands))):
                     cell[nxt] = t + h
                     for n in n_ctrls:
                         cell[nxt + forces[n]] = commands[n]
                     return i + 1, k, i + 2, "non-finite"
+        except FMUStepError:  # the row keeps its inputs, set before the call that failed
+            self.position = (i, k0 + i, i + 1)
+            raise
         finally:
             for c, command in zip(self.ctrls, commands):
                 c.command = command
