@@ -49,7 +49,9 @@ diagnostic outputs of that step (read after it, recorded at its start). The
 last row, at the stop time, has the final plant outputs and command; the
 controller's step diagnostics there are NaN (no step follows).
 
-The loop itself, a block of points at a time, is :mod:`cosim.engine.loop`.
+The run is the quarter car's wiring table (:func:`cosim.engine.wiring.quarter_car_table`)
+through the master for N controllers, :func:`cosim.engine.wired_master.run_wired`, whose
+loop runs in C with native FMUs and in Python with pythonfmu FMUs.
 
 Failures
 --------
@@ -62,87 +64,27 @@ and the reason. A state beyond the divergence limit stops it with
 
 from __future__ import annotations
 
-import ctypes
-import logging
-import math
-import signal
-import sys
-import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from time import perf_counter
 
-import numpy as np
-from threadpoolctl import ThreadpoolController
-
-from cosim.engine.delay import DelayBuffer, coupling_steps_for
+from cosim.engine.connections import (
+    COUPLING_PARAMETER,
+    DELAYED_CONNECTION,
+    DELAYED_RATE_INPUT,
+    MASTER_UNITS,
+    ROAD_INPUTS,
+    SENSOR_CONNECTIONS,
+    check_no_feedthrough,
+)
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
-from cosim.engine.fmu_instance import FMUInstance
-from cosim.engine.loop import BLOCK_ROWS, BlockLayout, Loop, LoopState
-from cosim.engine.outputs import OutputFile
-from cosim.engine.recorder import Recorder
 from cosim.engine.results import SimulationResult
-from cosim.errors import ConfigurationError, FMUStepError
+from cosim.engine.wired_master import BLOCK_ROWS, run_wired
+from cosim.engine.wiring import quarter_car_table
 from cosim.metrics import MetricsAccumulator
 
 __all__ = ["COUPLING_PARAMETER", "DELAYED_CONNECTION", "DELAYED_RATE_INPUT", "MASTER_UNITS",
            "ROAD_INPUTS", "SENSOR_CONNECTIONS",
            "check_no_feedthrough", "run"]
-
-logger = logging.getLogger(__name__)
-
-#: Plant outputs the paper's controller senses (Remark 2 of the paper: x1, x2 and dx2/dt).
-#: Any controller FMU is wired the same way, by name: each of its inputs receives the plant
-#: output of the same name (the BaselineController's x1, x2, x3, x4), see :class:`_Wiring`.
-SENSOR_CONNECTIONS = (
-    ("plant.body_displacement", "controller.body_displacement"),
-    ("plant.body_velocity", "controller.body_velocity"),
-    ("plant.body_acceleration", "controller.body_acceleration"),
-)
-#: The delayed connection: controller command -> delay buffer -> plant.
-DELAYED_CONNECTION = ("controller.actuator_force", "plant.actuator_force")
-#: The plant input of the delayed force's rate over a step (from the delay buffer).
-DELAYED_RATE_INPUT = "plant.actuator_force_rate"
-#: The controller parameter the master sets to what the plant's acceleration contains.
-COUPLING_PARAMETER = "coupling_delay_steps"
-#: The baseline controller's parameter that says the delayed force is a line over each step.
-RAMPS_PARAMETER = "force_ramps"
-#: Plant inputs written from the road.
-ROAD_INPUTS = ("plant.road_height", "plant.road_velocity")
-
-#: Units of the master's own columns.
-MASTER_UNITS = {"road_height": "m", "road_velocity": "m/s", "actuator_force_delayed": "N",
-                "actuator_force_delayed_rate": "N/s", "actuator_force": "N"}
-#: Descriptions of the master's own columns.
-MASTER_DESCRIPTIONS = {
-    "road_height": "road height z_r(t_k) applied over the step",
-    "road_velocity": "road slope over the step, (z_r(t_k+1) - z_r(t_k))/h",
-    "actuator_force_delayed": "force the plant received at t_k: U(t_k - tau)",
-    "actuator_force_delayed_rate": "slope of the delayed force over the step, "
-                                   "(U(t_k+1 - tau) - U(t_k - tau))/h (0 when held)",
-    "actuator_force": "the controller's force command U(t_k)",
-}
-
-
-def check_no_feedthrough(instance: FMUInstance, output: str) -> None:
-    """Refuse a controller whose force output depends on its inputs within a step."""
-    md = instance.model_description
-    for unknown in md.outputs:
-        if unknown.variable.name == output:
-            deps = unknown.dependencies
-            if deps is None or any(d.causality == "input" for d in deps):
-                raise ConfigurationError(
-                    f"The controller output {output!r} of {instance.path.name} declares a direct "
-                    f"dependency on its inputs (or no dependency list); the master requires a "
-                    f"force command without direct feedthrough so that the loop delay is exactly "
-                    f"the configured one.")
-            return
-    raise ConfigurationError(f"{instance.path.name} has no output {output!r}.")
-
-
-def _local(name: str) -> str:
-    return name.split(".", 1)[1]
 
 
 def run(plant_fmu: str | Path, experiment: Experiment, *,
@@ -194,217 +136,11 @@ def run(plant_fmu: str | Path, experiment: Experiment, *,
         written). Configuration errors (bad settings, missing files or
         variables) raise :class:`ConfigurationError` before anything runs.
     """
-    n_steps = experiment.check()
     controller = controller if controller is not None else ForceCommand.passive()
-    buffer = DelayBuffer(experiment.delay, experiment.step, force_interpolation)
-    instances: list[FMUInstance] = []
-    # One BLAS thread while the FMUs run: the controller's matrix products round differently
-    # with several (a_w in the 14th digit), and they are too small to gain from threads.
-    # So a run gives the same bits in any process, on Dask's single-threaded workers too.
-    blas = _blas_libraries().limit(limits=1, user_api="blas")
-    try:
-        plant = FMUInstance(plant_fmu, "plant")
-        instances.append(plant)
-        ctrl = None
-        if isinstance(controller, ControllerFMU):
-            ctrl = FMUInstance(controller.path, "controller")
-            instances.append(ctrl)
-        wiring = _Wiring(plant, ctrl, controller_outputs)
-        loop = Loop(wiring.layout, experiment, n_steps, buffer, controller, ctrl is not None,
-                    block_rows)
-        files = list(outputs(wiring.columns, wiring.units, wiring.descriptions)) if outputs else []
-        extra = list(accumulators(wiring.columns)) if accumulators else []
-        return _run(wiring, loop, controller, plant_parameters or {}, keep_in_memory, files,
-                    progress, extra)
-    finally:
-        for inst in reversed(instances):
-            inst.free()
-        blas.restore_original_limits()
-
-
-_BLAS: list = [None, -1]  # the ThreadpoolController, and len(sys.modules) when it was made
-
-
-def _blas_libraries() -> ThreadpoolController:
-    """threadpoolctl's view of the loaded thread pools, made again only when modules were
-    imported since the last run (a new one may have brought a BLAS): looking through
-    every loaded library costs a few milliseconds a run."""
-    if _BLAS[1] != len(sys.modules):
-        _BLAS[0], _BLAS[1] = ThreadpoolController(), len(sys.modules)
-    return _BLAS[0]
-
-
-class _Wiring:
-    """The names the master connects, resolved on the FMUs, and the block layout."""
-
-    def __init__(self, plant: FMUInstance, ctrl: FMUInstance | None,
-                 controller_outputs: list[str] | None):
-        self.plant, self.ctrl = plant, ctrl
-        outputs = plant.names_with("output")
-        sensors = [_local(s) for s, _ in SENSOR_CONNECTIONS]
-        if ctrl is not None:  # each controller input is fed by the plant output so named
-            wanted = ctrl.names_with("input")
-            missing = [n for n in wanted if n not in outputs]
-            if missing:
-                raise ConfigurationError(
-                    f"The controller {ctrl.path.name} has input(s) {', '.join(missing)} that "
-                    f"no output of {plant.path.name} is named like; the master connects each "
-                    f"controller input to the plant output of the same name.")
-            sensors = [n for n in outputs if n in wanted]
-        plant.value_references(sensors)  # a missing sensor output is refused here
-        # The sensed outputs first (in the plant's order): the controller reads them as one
-        # run of columns.
-        self.plant_out_names = sensors + [n for n in outputs if n not in sensors]
-        self.plant_inputs = [*map(_local, ROAD_INPUTS), _local(DELAYED_CONNECTION[1]),
-                             _local(DELAYED_RATE_INPUT)]
-        plant.value_references(self.plant_inputs)  # a missing variable is refused here
-        self.diag_names: list[str] = []
-        if ctrl is not None:
-            force_name = _local(DELAYED_CONNECTION[0])
-            check_no_feedthrough(ctrl, force_name)
-            available = [n for n in ctrl.names_with("output") if n != force_name]
-            if controller_outputs is None:
-                self.diag_names = available
-            else:
-                unknown = sorted(set(controller_outputs) - set(available))
-                if unknown:
-                    raise ConfigurationError(f"The controller has no diagnostic output(s) "
-                                             f"{unknown}; it has {', '.join(available)}.")
-                self.diag_names = [n for n in available if n in controller_outputs]
-            self.ctrl_outputs = [force_name, *self.diag_names]
-            self.ctrl_inputs = sensors
-            ctrl.value_references(self.ctrl_outputs + self.ctrl_inputs)
-        self.columns = [*self.plant_out_names, *MASTER_UNITS, *self.diag_names]
-        self.units = {n: plant.variable(n).unit or "" for n in self.plant_out_names}
-        self.units.update(MASTER_UNITS)
-        self.descriptions = {n: plant.variable(n).description or ""
-                             for n in self.plant_out_names}
-        self.descriptions.update(MASTER_DESCRIPTIONS)
-        if ctrl is not None:
-            self.units.update({n: ctrl.variable(n).unit or "" for n in self.diag_names})
-            self.descriptions.update({n: ctrl.variable(n).description or ""
-                                      for n in self.diag_names})
-        self.layout = BlockLayout(n_plant=len(self.plant_out_names),
-                                  n_diagnostics=len(self.diag_names),
-                                  i_x1=self.plant_out_names.index("body_displacement"),
-                                  i_stroke=self.plant_out_names.index("suspension_stroke"))
-
-
-class _InterruptFlag:
-    """Turns Ctrl-C into a flag the loop checks between steps.
-
-    A KeyboardInterrupt raised by Python's default handler would surface inside
-    whatever Python code runs at that moment, usually an FMU's slave, which then
-    reports fmi2Fatal. With this handler the run stops between two steps instead.
-    Only the main thread can install it; elsewhere the default behaviour stays.
-    """
-
-    def __init__(self):
-        self.raised = False
-        self._previous = None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
-
-    def _handle(self, signum, frame):
-        self.raised = True
-
-    def restore(self):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
-
-
-def _initialise(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
-                z: np.ndarray, state: LoopState) -> None:
-    """Initialise both FMUs; the plant's outputs at t0 go into the block's first row."""
-    exp, plant, ctrl = loop.experiment, wiring.plant, wiring.ctrl
-    h, t0 = exp.step, exp.start_time
-    # The plant starts with the inputs of its first step, so its outputs at t0 are those
-    # the result's first row records.
-    v0 = (z[1] - z[0]) / h if loop.n_steps else 0.0
-    plant.initialize(t0, exp.stop_time, plant_parameters,
-                     inputs={"actuator_force": 0.0, "road_height": z[0], "road_velocity": v0})
-    state.plant = plant.real_port(wiring.plant_inputs, wiring.plant_out_names, h)
-    state.plant.check("getReal", state.plant.get_raw(
-        state.plant.component, state.plant.vr_out, state.plant.n_out,
-        ctypes.c_void_p(loop.block.ctypes.data + 8 * loop.layout.plant)), t0)
-    if ctrl is not None:
-        # What the controller must know of how the plant receives the force, where it has
-        # the parameter (given values win).
-        matched = {COUPLING_PARAMETER: coupling_steps_for(loop.buffer.force_ramps),
-                   RAMPS_PARAMETER: loop.buffer.force_ramps}
-        known = ctrl.names_with("parameter")
-        parameters = {**{k: v for k, v in matched.items() if k in known},
-                      **controller.parameters}
-        ctrl.initialize(t0, exp.stop_time, parameters)
-        state.ctrl = ctrl.real_port(wiring.ctrl_inputs, wiring.ctrl_outputs, h)
-        state.command = state.ctrl.get(t0)[0]
-
-
-def _run(wiring: _Wiring, loop: Loop, controller, plant_parameters: dict,
-         keep_in_memory: bool, files: list[OutputFile], progress,
-         extra_accumulators: list) -> SimulationResult:
-    """Initialise, step the blocks, keep every row; the result whatever stopped the run.
-
-    The road of the next block is computed in a second thread while a block is stepped (an
-    ISO 8608 road costs about 11 µs a point, numpy releasing the GIL for it); the values are
-    those a computation in turn would give."""
-    exp, lay, rows, n_steps = loop.experiment, loop.layout, loop.rows, loop.n_steps
-    metrics = MetricsAccumulator(wiring.columns, exp.step)
-    recorder = Recorder(wiring.columns, outputs=files, keep_in_memory=keep_in_memory,
-                        accumulators=[metrics, *extra_accumulators])
-    status = dict(success=True, message="completed", diverged=False, diverged_time=None)
-    state = LoopState(exp.start_time)
-    interrupt = _InterruptFlag()
-    ahead = ThreadPoolExecutor(max_workers=1, thread_name_prefix="cosim-road")
-    logger.info("running %d steps of %g s (t = %g ... %g s) on %s, delay %g s", n_steps,
-                exp.step, exp.start_time, exp.stop_time, exp.road.name, exp.delay)
-    wall = perf_counter()
-    try:
-        z = loop.road(0, rows)
-        _initialise(wiring, loop, controller, plant_parameters, z, state)
-        next_road = None
-        for k0 in range(0, n_steps + 1, rows):
-            k1 = min(k0 + rows, n_steps + 1)
-            if k0:
-                loop.block[0, lay.plant:lay.road] = loop.block[rows, lay.plant:lay.road]
-                z = next_road.result()
-            if k1 <= n_steps:
-                next_road = ahead.submit(loop.road, k1, min(k1 + rows, n_steps + 1))
-            loop.prepare(k0, k1, z, state)
-            done = loop.step_block(k0, k1 - k0, state, interrupt)
-            loop.hand_on(recorder, state, status, wiring.plant_out_names)
-            if progress is not None:
-                progress(exp.start_time + (k1 - 1) * exp.step)
-            if done or state.stop is not None:
-                break
-    except FMUStepError as exc:
-        message = f"FMU {exc.instance!r} failed at t = {state.t:.6g} s: {exc.reason}"
-        status.update(success=False, message=message)
-        logger.error("%s", message)
-    except KeyboardInterrupt:
-        status.update(success=False, message=f"interrupted at t = {state.t:.6g} s")
-        logger.warning("run interrupted at t = %.6g s", state.t)
-    finally:
-        interrupt.restore()
-        ahead.shutdown(wait=True, cancel_futures=True)
-        try:  # the rows of the block so far, whatever stopped the loop
-            loop.hand_on(recorder, state, status, wiring.plant_out_names)
-        finally:
-            recorder.close()
-    wall = perf_counter() - wall
-    if keep_in_memory:
-        time, signals = recorder.arrays()
-    else:
-        time, signals = np.empty(0), {name: np.empty(0) for name in wiring.columns}
-    result = SimulationResult(time=time, signals=signals,
-                              units={n: wiring.units.get(n, "") for n in wiring.columns},
-                              **status)
-    result.metrics = metrics.result(**status)
-    simulated = (result.metrics["end_time"] or exp.start_time) - exp.start_time
-    logger.info("%s: %d rows in %.3g s of wall time (%.3g x real time)", status["message"],
-                recorder.rows_written, wall, simulated / wall if wall > 0 else math.inf)
-    result.metadata.update(step=exp.step, delay=exp.delay, road=exp.road.name,
-                           rows=recorder.rows_written,
-                           controller=getattr(controller, "name", "fmu"))
-    return result
+    table = quarter_car_table(plant_fmu, experiment.road, experiment.delay, controller,
+                              force_interpolation=force_interpolation,
+                              diagnostics=controller_outputs,
+                              plant_parameters=plant_parameters)
+    return run_wired(table, experiment, keep_in_memory=keep_in_memory, outputs=outputs,
+                     progress=progress, accumulators=accumulators, metrics=MetricsAccumulator,
+                     block_rows=block_rows)

@@ -1,8 +1,8 @@
 """The wired master's loop in C (cosim.engine.wired_native, cosim_step_wired of
 native/block_loop.c) gives the rows of its Python loop bit for bit, with native FMUs: the
 full vehicle with four ft controllers, with a different law and delay per corner, passive;
-the quarter car as its N = 1 case (also equal to cosim.engine.master.run); and where a run
-stops early (divergence, a failed FMU call, Ctrl-C)."""
+and where a run stops early (divergence, a failed FMU call, Ctrl-C). The quarter car as
+its N = 1 case: tests/native/test_native_loop.py."""
 
 from __future__ import annotations
 
@@ -10,11 +10,9 @@ import numpy as np
 import pytest
 
 from cosim.build.vehicle import build_vehicle_fmu
-from cosim.engine import loop as loop_module
 from cosim.engine import native_loop, wired_master, wired_native
 from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import Experiment
-from cosim.engine.master import run
 from cosim.engine.wired_master import run_wired
 from cosim.engine.wiring import Corner, quarter_car_table, vehicle_table
 from cosim.roads import BumpRoad, make_road
@@ -36,7 +34,8 @@ def native(native_fmus, tmp_path_factory):
 
 
 def _both_loops(monkeypatch, runner, chunk=CHUNK):
-    """``runner()`` with the C loop, then with the Python loop (blocks of ``chunk`` rows)."""
+    """``runner(chunk)`` with the C loop, then with the Python loop (blocks of ``chunk``
+    rows)."""
     engaged = []
     original = wired_native.WiredRows.run
 
@@ -45,14 +44,12 @@ def _both_loops(monkeypatch, runner, chunk=CHUNK):
         return original(self, *args)
 
     with monkeypatch.context() as m:
-        m.setattr(wired_master, "CHUNK", chunk)
         m.setattr(wired_native.WiredRows, "run", spy)
-        in_c = runner()
+        in_c = runner(chunk)
     assert engaged, "the C loop did not run"
     with monkeypatch.context() as m:
-        m.setattr(wired_master, "CHUNK", chunk)
         m.setattr(wired_master, "wired_kernel", lambda: None)
-        in_python = runner()
+        in_python = runner(chunk)
     return in_c, in_python
 
 
@@ -82,32 +79,10 @@ def test_the_vehicle_in_c_gives_the_python_loops_rows(native, monkeypatch, vehic
                for c, (law, tau, how) in VEHICLES[vehicle].items()}
     table = vehicle_table(native["VehicleRidePlant"], road, corners)
     experiment = Experiment(road=road, stop_time=1.0, step=STEP)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment))
+    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows))
     assert a.success and len(a.time) == 1001, a.message
     assert np.any(a["actuator_force_fl"]) == (vehicle != "passive")
     _identical(a, b)
-
-
-@pytest.mark.parametrize("delay, interpolation",
-                         [(0.0, "linear"), (0.04, "linear"), (0.0405, "linear"),
-                          (0.02, "hold")])
-def test_the_quarter_car_in_c_is_the_python_loops_and_master_runs(native, monkeypatch, delay,
-                                                                   interpolation):
-    """N = 1: the C loop's rows are the wired Python loop's and those of master.run (its
-    Python loop), bit for bit."""
-    experiment = Experiment(road=make_road("rough-lane"), stop_time=0.7, delay=delay)
-    controller = make_controller("ft", native, delay)
-    plant = native["QuarterCarPlant"]
-    table = quarter_car_table(plant, experiment.road, delay, controller,
-                              force_interpolation=interpolation)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment))
-    assert a.success and len(a.time) == 701, a.message
-    _identical(a, b)
-    monkeypatch.setattr(loop_module, "kernel", lambda: None)
-    old = run(plant, experiment, controller=controller, force_interpolation=interpolation)
-    assert set(old.signals) == set(a.signals)
-    for name in old.signals:
-        np.testing.assert_array_equal(old[name], a[name], err_msg=name)
 
 
 class _RoadJumpingAt(BumpRoad):
@@ -133,7 +108,8 @@ def test_a_run_that_stops_early_stops_both_loops_at_the_same_row(native, monkeyp
     controller = make_controller("ft", native, experiment.delay)
     table = quarter_car_table(native["QuarterCarPlant"], experiment.road, experiment.delay,
                               controller)
-    a, b = _both_loops(monkeypatch, lambda: run_wired(table, experiment), chunk=64)
+    a, b = _both_loops(monkeypatch, lambda rows: run_wired(table, experiment, block_rows=rows),
+                       chunk=64)
     if stop == "diverged":
         assert a.diverged and 2 * 64 < len(a.time) < 2001, a.message  # in the third block
     else:
