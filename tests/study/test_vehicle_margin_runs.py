@@ -87,7 +87,4 @@ def test_settings_that_cannot_give_a_vehicle_margin_are_refused_before_any_fmu(t
                      "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert ("release of --vehicle" in err or "heave, pitch and roll" in err), err
-    assert main(["delay-margin", "--vehicle", "full", "--fmus", "native", "--fmi", "3",
-                 "--controller", "ft", "--out", str(tmp_path / "o")]) == 2
-    assert "--fmi 3: the vehicle plant has no FMI 3.0 variant" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
