@@ -29,7 +29,6 @@ from cosim.cli.common import (
     warm_up_plotting,
 )
 from cosim.cli.run_options import (
-    OPTION_DEFAULTS,
     default_stop_time,
     output_problems,
     partial_note,
@@ -37,6 +36,7 @@ from cosim.cli.run_options import (
     read_record,
     recorded_vehicle,
     repeats,
+    resolve_options,
     road_file_record,
     run_record,
 )
@@ -116,17 +116,7 @@ def _recorded(path: str | None) -> tuple[dict, dict]:
 
 def _resolve(args) -> tuple[dict, dict]:
     """``(values, sources)`` of every option: given here, recorded (--from), or default."""
-    recorded, _ = _recorded(args.from_file)
-    values, sources = {}, {}
-    for name, default in OPTION_DEFAULTS.items():
-        given = getattr(args, name, None)
-        if given not in (None, []):
-            values[name], sources[name] = given, "option"
-        elif name in recorded:
-            values[name], sources[name] = recorded[name], f"--from {args.from_file}"
-        else:
-            values[name], sources[name] = default, "default"
-    return values, sources
+    return resolve_options(args, _recorded(args.from_file)[0])
 
 
 def _point(args, values: dict) -> tuple[RunPoint, dict, list[str]]:

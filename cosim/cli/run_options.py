@@ -126,3 +126,19 @@ def repeats(recorded: dict, default) -> bool:
     if recorded["source"] in ("delay", "controller", "lqr design"):
         return False
     return recorded["source"] != "default" or default != recorded["value"]
+
+
+def resolve_options(args, recorded: dict) -> tuple[dict, dict]:
+    """``(values, sources)`` of every option of :data:`OPTION_DEFAULTS`: given here
+    (``option``), ``recorded`` in the run of ``--from FILE`` (``--from FILE``), or the
+    default (``default``)."""
+    values, sources = {}, {}
+    for name, default in OPTION_DEFAULTS.items():
+        given = getattr(args, name, None)
+        if given not in (None, []):
+            values[name], sources[name] = given, "option"
+        elif name in recorded:
+            values[name], sources[name] = recorded[name], f"--from {args.from_file}"
+        else:
+            values[name], sources[name] = default, "default"
+    return values, sources

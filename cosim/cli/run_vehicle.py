@@ -38,7 +38,6 @@ from cosim.cli.common import (
     warm_up_plotting,
 )
 from cosim.cli.run_options import (
-    OPTION_DEFAULTS,
     default_stop_time,
     output_problems,
     partial_note,
@@ -46,6 +45,7 @@ from cosim.cli.run_options import (
     read_record,
     recorded_vehicle,
     repeats,
+    resolve_options,
     road_file_record,
     run_record,
 )
@@ -86,22 +86,6 @@ def _recorded(path: str | None) -> tuple[dict, dict, dict]:
         raise ConfigurationError(f"--from {path}: not a metrics.json of cosim run --vehicle "
                                  f"full ({type(exc).__name__}: {exc}).") from None
     return options, controller, plant
-
-
-def _resolve(args, recorded: dict) -> tuple[dict, dict]:
-    """``(values, sources)`` of every option of :data:`cosim.cli.run_options.OPTION_DEFAULTS`:
-    given here (``option``), ``recorded`` (``--from FILE``) or the default (``default``),
-    and ``vehicle``."""
-    values, sources = {"vehicle": "full"}, {"vehicle": "option"}
-    for name, default in OPTION_DEFAULTS.items():
-        given = getattr(args, name, None)
-        if given not in (None, []):
-            values[name], sources[name] = given, "option"
-        elif name in recorded:
-            values[name], sources[name] = recorded[name], f"--from {args.from_file}"
-        else:
-            values[name], sources[name] = default, "default"
-    return values, sources
 
 
 def vehicle_fmu(fmu_dir, out: Path, flavour: str | None, fmi: str = "2") -> Path:
@@ -178,7 +162,8 @@ def cmd_run_vehicle(args) -> int:
         recorded, controller, plant = _recorded(args.from_file)
     except ConfigurationError as exc:
         (recorded, controller, plant), problems = ({}, {}, {}), [str(exc)]
-    values, sources = _resolve(args, recorded)
+    values, sources = resolve_options(args, recorded)
+    values, sources = {"vehicle": "full", **values}, {"vehicle": "option", **sources}
     try:
         default_stop_time(values, sources)  # a sampled road: as long as the road lasts
     except ConfigurationError as exc:
