@@ -107,10 +107,11 @@ static void push(Line *l, double u, double *delayed, double *rate) {
 
 /*
  * The loop of cosim.engine.wired_master (one plant, N controllers through a wiring table)
- * in C: cosim_step_wired does, row for row and call for call, what the Python loop of
- * wired_master._loop does, on the same block (a row is the result's row, laid out by
- * wired_master._Layout) and with the same arithmetic, so its rows are that loop's bit for
- * bit. The quarter car through run_wired is its N = 1 case.
+ * in C: cosim_step_wired does, row for row and call for call, what the Python loop
+ * (cosim.engine.wired_python.PythonRows) does, on the same block (a row is the result's
+ * row, laid out by cosim.engine.wired_layout.WiredLayout) and with the same arithmetic, so
+ * its rows are that loop's bit for bit. The quarter car through run_wired is its N = 1
+ * case.
  */
 
 /* One row of the wiring table while the run goes. */
