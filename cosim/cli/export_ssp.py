@@ -154,12 +154,10 @@ def cmd_export_ssp(args) -> int:
 
 def _export_vehicle(args, controller: dict, plant: dict) -> int:
     """``--vehicle full``: the same controller, delay and parameters at every corner."""
-    if args.road_past_end == "hold":
-        raise ConfigurationError("--road-past-end hold is not available with --vehicle full "
-                                 "(as for cosim run --vehicle full).")
     experiment = vehicle_experiment(args.road, plant, speed=args.speed,
                                     stop_time=args.stop_time, step=args.step, seed=args.seed,
-                                    lateral_offset=args.lateral_offset)
+                                    lateral_offset=args.lateral_offset,
+                                    past_end=args.road_past_end)
     parameters = controller_parameters(args.controller, args.delay, controller)
     spec = vehicle_loop_spec(experiment, dict.fromkeys(CORNERS, args.delay),
                              {c: parameters for c in CORNERS}, plant,

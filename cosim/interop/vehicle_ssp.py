@@ -117,7 +117,7 @@ def vehicle_loop_spec(experiment: Experiment, delays: dict[str, float],
         tables[c] = (times, np.asarray(corners[c].height(times), float))
         corner = Experiment(road=corners[c], stop_time=experiment.stop_time,
                             step=experiment.step, delay=delays[c],
-                            start_time=experiment.start_time)
+                            start_time=experiment.start_time, past_end=experiment.past_end)
         parameters[c] = loop_spec(corner, dict(given.get(c, {})),
                                   controller_model=controller_model).controller_parameters
     return VehicleLoopSpec(start_time=experiment.start_time, stop_time=experiment.stop_time,

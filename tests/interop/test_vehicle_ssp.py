@@ -271,12 +271,42 @@ def test_the_container_in_fmpy_and_in_the_c_host_equals_the_master(container, ma
         np.testing.assert_array_equal(in_c[name], in_fmpy[name], err_msg=name)
 
 
+def test_past_its_sampled_road_each_player_holds_its_wheels_last_height(
+        fmu_dir, native_fmus, native_vehicle_fmu, c_host, tmp_path, capsys):
+    """``--road-past-end hold``: the Belgian block is 10 m long, 0.8 s at 12.5 m/s for the
+    front wheels and 0.224 s more for the rear ones; the run lasts 1.2 s. Each FMU of the
+    SSP alone in the C host computes the master's ``past_end="hold"`` run bit for bit."""
+    stop, road = 1.2, "belgian-block"
+    n = round(stop / STEP)
+    options = [*_args(), "--road", road, "--stop-time", repr(stop)]
+    refused = tmp_path / "refused.ssp"
+    assert main(["export-ssp", "--vehicle", "full", "--fmus", "native", "--fmu-dir",
+                 str(fmu_dir), "--out", str(refused), *options]) == 2
+    assert "--road-past-end hold" in capsys.readouterr().err and not refused.exists()
+    ssp = _export(fmu_dir, tmp_path / "held.ssp", *options, "--road-past-end", "hold")
+    fmus = {"VehicleRidePlant": native_vehicle_fmu,
+            "SuspensionController": native_fmus["SuspensionController"]}
+    result = run_vehicle(fmus, road, controller="ft", delay=TAU, parameters=CONTROLLER_SET,
+                         plant_parameters=PLANT_SET, stop_time=stop, step=STEP,
+                         past_end="hold")
+    assert result.success, result.message
+    master = {"time": result.time, **result.signals}
+    late = master["time"] >= 1.05  # past the end for every wheel
+    for c in CORNERS:
+        z = master[f"road_height_{c}"]
+        assert np.all(z[late] == z[late][0]) and np.any(z[~late] != z[late][0]), c
+    for component in ssd_ports(ssp):
+        alone = run_alone(c_host, ssp, component, master, STEP, tmp_path, column=column)
+        np.testing.assert_array_equal(alone["time"], np.arange(n + 1) * STEP)
+        for name, values in alone.items():
+            ours = master[column(name)] if name != "time" else values
+            if name.endswith(".road_velocity"):
+                values, ours = values[:-1], ours[:-1]
+            np.testing.assert_array_equal(values, ours, err_msg=name)
+
+
 def test_the_vehicle_export_refuses_what_it_cannot_carry(tmp_path, capsys):
     out = tmp_path / "v.ssp"
-    assert main(["export-ssp", "--vehicle", "full", "--road-past-end", "hold", "--out",
-                 str(out)]) == 2
-    assert "--road-past-end hold is not available with --vehicle full" in \
-        capsys.readouterr().err
     assert main(["export-ssp", "--vehicle", "full", "--plant-set", "x1_0=0.05", "--out",
                  str(out)]) == 2
     assert "VehicleRidePlant has no parameter(s) x1_0" in capsys.readouterr().err
