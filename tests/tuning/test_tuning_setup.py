@@ -12,7 +12,8 @@ import pytest
 from support.paths import REPO
 
 from cosim.cli.main import build_parser
-from cosim.cli.run import OPTION_DEFAULTS, _point, _resolve
+from cosim.cli.run import _point, _resolve
+from cosim.cli.run_options import OPTION_DEFAULTS
 from cosim.interop.ssp import read_ssv
 from cosim.metrics.accumulator import GROWTH_RATE_LIMIT
 from cosim.tuning.evaluate import DELAY_FACTORS, UNSTABLE_VIOLATION, Limits, Scenario, evaluate
