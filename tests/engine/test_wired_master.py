@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.build.vehicle import build_vehicle_fmu
 from cosim.engine.controllers import make_controller
 from cosim.engine.experiment import ControllerFMU, Experiment, ForceCommand
 from cosim.engine.outputs import csv_file
@@ -32,11 +31,6 @@ pytestmark = pytest.mark.integration
 #: The vehicle's defaults (fmu_vehicle/README.md): wheelbase a + b, tracks.
 WHEELBASE, TRACK = 2.8, 1.6
 STEP = 1e-3
-
-
-@pytest.fixture(scope="module")
-def vehicle_fmu(tmp_path_factory):
-    return build_vehicle_fmu(tmp_path_factory.mktemp("vehicle"))
 
 
 @pytest.mark.parametrize("law, delay", [("ft", 0.0), ("ft", 0.0405), ("passive", 0.04)])
