@@ -61,7 +61,8 @@ EXAMPLES = """\
   cosim delay-margin                                    ft, nocomp, emod and the baselines
   cosim delay-margin --controller ft --controller nocomp --fmus native
   cosim delay-margin --controller ft --set Gamma=80 --set L=0.06 --grid 0.04:0.06:0.005
-  cosim delay-margin --vehicle full --controller ft    the full vehicle, ft at every corner"""
+  cosim delay-margin --vehicle full --controller ft    the full vehicle, ft at every corner
+  cosim delay-margin --vehicle full --controller ft --plant-set r_roll=0.7"""
 
 
 def _grid(text: str) -> tuple[float, ...]:
@@ -86,6 +87,9 @@ def add_parser(subparsers):
                    help=f"a controller, repeatable (default: {', '.join(MARGIN_CONTROLLERS)})")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="a parameter of every controller given (repeatable)")
+    p.add_argument("--plant-set", action="append", default=[], metavar="NAME=VALUE",
+                   help="a parameter of the plant (QuarterCarPlant, or VehicleRidePlant with "
+                        "--vehicle full) other than the release's (repeatable)")
     p.add_argument("--grid", default="0:0.16:0.01", metavar="START:STOP:STEP",
                    help="the delays [s] scanned first, a range or D1,D2,... "
                         "(default: 0:0.16:0.01)")
@@ -139,7 +143,8 @@ def settings_from(args) -> tuple[list[str], MarginSettings | VehicleMarginSettin
         grid=_grid(args.grid), tolerance=args.tolerance, max_rounds=args.max_rounds,
         stop_time=args.stop_time, **release,
         window=dataclasses.replace(FitWindow(), start=args.fit_start),
-        parameters=tuple((c, given) for c in controllers) if given else ())
+        parameters=tuple((c, given) for c in controllers) if given else (),
+        plant_parameters=tuple(sorted(parse_settings(args.plant_set, "--plant-set").items())))
     problems += settings.problems(controllers)
     if problems:
         raise SettingsError(problems, "The margin's settings")

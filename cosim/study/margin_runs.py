@@ -50,6 +50,8 @@ class MarginSettings:
     step: float = 0.001
     parameters: tuple[tuple[str, tuple[tuple[str, object], ...]], ...] = ()
     """Controller parameters per controller name: ``(("ft", (("Gamma", 80.0),)), ...)``."""
+    plant_parameters: tuple[tuple[str, float], ...] = ()
+    """Other ``QuarterCarPlant`` parameters (masses, spring, damper), not the release's."""
 
     signals = SIGNALS
 
@@ -58,8 +60,9 @@ class MarginSettings:
         return {"x1_0": self.x1_0}
 
     def recorded(self) -> dict:
-        """What ``delay_margin.json``'s settings hold of the model: the release."""
-        return self.release()
+        """What ``delay_margin.json``'s settings hold of the model: the release and the
+        other plant parameters."""
+        return {**self.release(), "plant_parameters": dict(self.plant_parameters)}
 
     def run_callable(self, controller: str, fmus: dict):
         """The run callable of ``controller`` (:func:`fmu_free_responses`)."""
@@ -70,7 +73,7 @@ class MarginSettings:
         return RunPoint(road="flat", controller=controller, delay=float(delay),
                         stop_time=self.stop_time, step=self.step,
                         parameters=dict(self.parameters).get(controller, ()),
-                        plant_parameters=(("x1_0", self.x1_0),))
+                        plant_parameters=(*self.plant_parameters, ("x1_0", self.x1_0)))
 
     def problems(self, controllers) -> list[str]:
         """Every problem of the settings with these controllers, without any FMU."""
@@ -78,6 +81,9 @@ class MarginSettings:
         if self.x1_0 == 0 or not math.isfinite(self.x1_0):
             problems.append(f"The release x1(0) must be a finite displacement other than 0 m, "
                             f"got {self.x1_0!r}.")
+        if "x1_0" in dict(self.plant_parameters):
+            problems.append("x1_0 is the release (--x1-0), not one of the other plant "
+                            "parameters.")
         problems += run_problems(self, controllers, lambda c: self.point(
             c, self.grid[0] if self.grid else 0.0).problems())
         return list(dict.fromkeys(problems))

@@ -62,3 +62,44 @@ def test_settings_that_cannot_give_a_margin_are_refused_before_any_fmu(tmp_path,
                  "--out", str(tmp_path / "o")]) == 2
     assert "Gamm" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_plant_parameters_reach_every_run_and_the_record(native_fmus, tmp_path):
+    """``--plant-set m_s=900``: a heavier body than the controller's nominal model; its run
+    at 20 ms is :func:`cosim.engine.point.run_point` of the same point, the rate the same."""
+    from cosim.engine.point import RunPoint, run_point
+    from cosim.study.delay_margin import FreeResponse, response_rate
+
+    prebuilt = tmp_path / "prebuilt" / "native"
+    prebuilt.mkdir(parents=True)
+    for name in ("QuarterCarPlant", "SuspensionController"):
+        shutil.copy(native_fmus[name], prebuilt)
+    out = tmp_path / "margin"
+    assert main(["delay-margin", "--controller", "ft", "--grid", "0.02,0.1",
+                 "--tolerance", "0.1", "--plant-set", "m_s=900", "--fmu-dir",
+                 str(prebuilt.parent), "--fmus", "native", "--workers", "1",
+                 "--out", str(out)]) == 0
+    content = json.loads((out / "delay_margin.json").read_text())
+    assert content["settings"]["plant_parameters"] == {"m_s": 900.0}
+    assert content["settings"]["x1_0"] == MarginSettings.x1_0
+    point = RunPoint(road="flat", controller="ft", delay=0.02, stop_time=10.0, step=0.001,
+                     plant_parameters=(("m_s", 900.0), ("x1_0", MarginSettings.x1_0)))
+    fmus = {n: prebuilt / f"{n}.fmu" for n in ("QuarterCarPlant", "SuspensionController")}
+    result = run_point(point, fmus, controller_outputs=[])
+    assert result.signals["body_displacement"][0] == MarginSettings.x1_0
+    response = FreeResponse(result.time, {s: result.signals[s] for s in MarginSettings.signals},
+                            bool(result.diverged))
+    rates = {d: r for d, r, _ in content["margins"]["ft"]["grid_rates"]}
+    assert rates[20.0] == response_rate(response, MarginSettings.window)[0]
+    default = MarginSettings().point("ft", 0.02)
+    assert dict(default.plant_parameters) == {"x1_0": MarginSettings.x1_0}
+
+
+def test_a_plant_parameter_that_is_not_the_plants_or_is_the_release_is_refused(tmp_path,
+                                                                              capsys):
+    for item, named in (("x1_0=0.05", "x1_0 is the release"), ("m_z=900", "m_z"),
+                        ("m_s=-1", "m_s")):
+        assert main(["delay-margin", "--controller", "ft", "--plant-set", item,
+                     "--out", str(tmp_path / "o")]) == 2
+        assert named in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()

@@ -58,6 +58,26 @@ def test_a_roll_only_instability_is_caught_and_a_stable_delay_passes(vehicle_fmu
 
 
 @pytest.mark.integration
+def test_with_the_roll_inertia_that_decouples_the_sides_the_roll_decays_at_40_ms(
+        vehicle_fmus, tmp_path):
+    """``--plant-set r_roll=0.8``: the half track, so I_roll / (4 (t/2)^2) is the 600 kg of
+    a corner and each side is the quarter car in roll, whose margin is 49 ms (an
+    independent continuous-time implementation, tests/study/test_margin_runs.py): at the
+    paper's 40 ms the roll that diverges with the default 0.6 m must decay."""
+    out = tmp_path / "margin"
+    assert main(["delay-margin", "--vehicle", "full", "--controller", "ft",
+                 "--grid", f"{STABLE_DELAY},{ROLL_UNSTABLE_DELAY}", "--plant-set", "r_roll=0.8",
+                 "--fmu-dir", str(vehicle_fmus["VehicleRidePlant"].parent.parent),
+                 "--fmus", "native", "--workers", "1", "--out", str(out)]) == 0
+    content = json.loads((out / "delay_margin.json").read_text())
+    assert content["settings"]["plant_parameters"] == {"r_roll": 0.8}
+    _, row = csv.DictReader((out / "delay_margin.csv").open())
+    assert float(row["delay_ms"]) == ROLL_UNSTABLE_DELAY * 1e3
+    assert row["diverged"] == "False" and float(row["roll_rate"]) < 0
+    assert float(row["decay_rate"]) < 0
+
+
+@pytest.mark.integration
 def test_a_heave_only_release_would_call_the_roll_unstable_delay_stable(vehicle_fmus):
     # why the release displaces all three modes: the symmetric body on a flat road never
     # leaves roll = 0 when only heave is released
