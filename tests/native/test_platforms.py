@@ -210,13 +210,21 @@ def test_darwin64_is_a_dylib_exporting_every_fmi2_function(cross):
         assert macho_dylibs(data) == ["/usr/lib/libSystem.B.dylib"]
 
 
-@pytest.mark.parametrize("name", sorted(PORTS))
-def test_win64_under_wine_equals_linux64(cross, linux64, tmp_path_factory, name):
+@pytest.fixture(scope="module")
+def win64_host(tmp_path_factory) -> tuple[str, Path]:
+    """``(wine, the C host built for Windows)``; a fixture, so that the durations pytest
+    prints tell the host's build (setup) from the runs under wine (call)."""
     wine = shutil.which("wine") or shutil.which("wine64")
     if wine is None:
         pytest.skip("wine is not installed (Debian wine64)")
+    work = tmp_path_factory.mktemp("win64_host")
+    return wine, _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
+
+
+@pytest.mark.parametrize("name", sorted(PORTS))
+def test_win64_under_wine_equals_linux64(cross, linux64, win64_host, tmp_path_factory, name):
+    wine, host = win64_host
     work = tmp_path_factory.mktemp(f"win64_{name}")
-    host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
     env = _wine_env(tmp_path_factory)
     folder = cross[name]
     out = _run([wine], host, folder / "binaries" / "win64" / f"{name}.dll", folder, work, env,
