@@ -8,12 +8,10 @@ a controller name of :data:`cosim.engine.controllers.CONTROLLER_PRESETS` and a d
 every corner or per corner, the result files of :mod:`cosim.engine.outputs`.
 
 The run's metrics (:mod:`cosim.metrics.vehicle`: each corner's quarter-car metrics, the
-body's ISO 2631-1 comfort) are computed from the rows as they are recorded: the master's
-``outputs`` hook hands every block of rows to result files, and here also to a
-:class:`_Feed` that passes it on to a
-:class:`~cosim.metrics.vehicle.VehicleMetricsAccumulator` (and to any other accumulator,
-e.g. a figure's envelope), so memory stays bounded and the loop of
-:func:`cosim.engine.wired_master.run_wired` is not touched.
+body's ISO 2631-1 comfort) are computed from the rows as they are recorded: ``run_wired``
+feeds every block of rows to a :class:`~cosim.metrics.vehicle.VehicleMetricsAccumulator`
+(its ``metrics``, as the quarter car's :class:`~cosim.metrics.MetricsAccumulator`) and to
+any other accumulator (a figure's envelope), so memory stays bounded.
 """
 
 from __future__ import annotations
@@ -51,24 +49,6 @@ def _per_corner(value, what: str) -> dict:
         raise ConfigurationError(f"The {what} per corner must name exactly the corners "
                                  f"{', '.join(CORNERS)}; got {', '.join(map(str, value))}.")
     return dict(value)
-
-
-class _Feed:
-    """A pseudo result file of the recorder: every block of rows it is handed goes to the
-    accumulators' ``update(time, chunk)``; ``progress(t)`` gets the last row's time."""
-
-    def __init__(self, accumulators, progress: Callable[[float], None] | None = None):
-        self.accumulators = list(accumulators)
-        self.progress = progress
-
-    def write(self, block) -> None:
-        for accumulator in self.accumulators:
-            accumulator.update(block[:, 0], block[:, 1:])
-        if self.progress is not None and len(block):
-            self.progress(float(block[-1, 0]))
-
-    def close(self) -> None:
-        """Nothing to finish: the accumulators hold what they were fed."""
 
 
 def vehicle_experiment(road: str, plant_parameters: dict | None = None, *,
@@ -174,19 +154,13 @@ def run_vehicle(fmus: Mapping[str, str | Path], road: str = "bump", *,
         corners[c] = Corner(made, delays[c], diagnostics=diagnostics)
     table = vehicle_table(fmus[VEHICLE_FMU], vehicle_road, corners,
                           plant_parameters=plant_parameters)
-    made = {}
 
     def files(columns, units, descriptions):
-        made["metrics"] = VehicleMetricsAccumulator(columns, step)
-        extra = list(accumulators(columns)) if accumulators else []
         written = list(outputs(columns, units, descriptions)) if outputs else []
         if csv is not None:
             written += csv_file(csv)(columns, units, descriptions)
-        return [*written, _Feed([made["metrics"], *extra], progress)]
+        return written
 
-    result = run_wired(table, experiment, keep_in_memory=keep_in_memory, outputs=files,
-                       block_rows=BLOCK_ROWS)
-    result.metrics = made["metrics"].result(
-        diverged=result.diverged, diverged_time=result.diverged_time, success=result.success,
-        message=result.message)
-    return result
+    return run_wired(table, experiment, keep_in_memory=keep_in_memory, outputs=files,
+                     progress=progress, accumulators=accumulators,
+                     metrics=VehicleMetricsAccumulator, block_rows=BLOCK_ROWS)
