@@ -6,8 +6,9 @@ its global cache (``ZIG_GLOBAL_CACHE_DIR``, by default ``~/.cache/zig``) the fir
 target is used: minutes on a fresh machine for the targets of ``cosim build --fmus native
 --platforms all``. This script compiles a small C file for each of them, with the zig of the
 ``ziglang`` package and the flags of ``cosim.build.native`` (read from its source: the
-project is not installed yet), as a shared library like the FMUs' and as an executable like
-the hosts of tests/native/test_platforms.py, so that the tests find the cache warm.
+project is not installed yet), as a shared library like the FMUs', and the C host of
+tests/native/test_platforms.py for its targets as that test does, so that the tests find
+the cache warm.
 
 Run: ``python .ci/warm_zig.py`` in the environment that has ``ziglang``. It prints each
 compile's time; the exit status is 1 if one failed (the tests then meet the same failure).
@@ -20,6 +21,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -35,12 +37,13 @@ SOURCE = r"""
 #endif
 WARM_EXPORT double warm_value(double x);
 WARM_EXPORT double warm_value(double x) { return exp(-0.3 * x) + sqrt(x); }
-#ifdef WARM_MAIN
-int main(void) { printf("%g\n", warm_value(2.0)); return 0; }
-#endif
 """
 #: The hosts' flags and the libraries they link (tests/native/test_platforms.py, ``_host``).
 HOSTS = {"x86_64-windows-gnu": (), "aarch64-linux-gnu.2.17": ("-ldl",)}
+#: The tests' C host itself, not a small program: built after a small one for Windows, it
+#: still took zig 98 s on a fresh cache (parts of mingw-w64 that the small one does not
+#: use), and the test paid that (198 s in CI) until it was warmed here.
+HOST_SOURCE = REPO / "tests" / "support" / "c_host" / "c_host.c"
 
 
 def constant(path: Path, name: str):
@@ -69,25 +72,31 @@ def commands(zig: list[str], folder: Path) -> list[list[str]]:
         out.append([*zig, "-target", target, *flags, "-shared", "-o",
                     str(folder / f"lib_{target}.so"), str(source), "-lm"])
     for target, link in HOSTS.items():
-        out.append([*zig, "-target", target, "-O2", "-Wall", "-Werror", "-DWARM_MAIN", "-o",
-                    str(folder / f"host_{target}"), str(source), *link])
+        exe = ".exe" if "windows" in target else ""
+        out.append([*zig, "-target", target, "-O2", "-Wall", "-Werror", "-o",
+                    str(folder / f"c_host_{target}{exe}"), str(HOST_SOURCE), *link])
     return out
 
 
 def main() -> int:
     zig = [sys.executable, "-m", "ziglang", "cc"]
-    failed = 0
+    def run(cmd):
+        start = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        target = cmd[cmd.index("-target") + 1]
+        kind = "host" if str(HOST_SOURCE) in cmd else "shared library"
+        print(f"zig cc {target} ({kind}): {time.perf_counter() - start:.1f} s"
+              + ("" if proc.returncode == 0 else
+                 f", FAILED (exit status {proc.returncode}):\n{proc.stdout}{proc.stderr}"),
+              flush=True)
+        return proc.returncode != 0
+
     with tempfile.TemporaryDirectory(prefix="warm_zig_") as tmp:
-        for cmd in commands(zig, Path(tmp)):
-            start = time.perf_counter()
-            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-            target = cmd[cmd.index("-target") + 1]
-            kind = "host" if "-DWARM_MAIN" in cmd else "shared library"
-            print(f"zig cc {target} ({kind}): {time.perf_counter() - start:.1f} s"
-                  + ("" if proc.returncode == 0 else
-                     f", FAILED (exit status {proc.returncode}):\n{proc.stdout}{proc.stderr}"),
-                  flush=True)
-            failed += proc.returncode != 0
+        # Windows first, two at a time: its shared library and its host each take minutes
+        # on a fresh cache, in parts of mingw-w64 of their own.
+        cmds = sorted(commands(zig, Path(tmp)), key=lambda c: "windows" not in " ".join(c))
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            failed = sum(pool.map(run, cmds))
     return 1 if failed else 0
 
 
