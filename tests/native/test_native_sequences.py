@@ -5,6 +5,7 @@ state machine of tests/support/fmi_fuzzer.py, run by tests/native/test_fmi_fuzze
 
 from __future__ import annotations
 
+import os
 import threading
 
 import numpy as np
@@ -36,12 +37,22 @@ def reference(native_fmus):
     return runs
 
 
+#: fmpy loads an FMU's library by changing the process's working directory there and
+#: back (fmpy/fmi1.py, _FMU.__init__), which is not thread-safe: two threads loading at
+#: once can leave the process in one FMU's folder, which its TemporaryDirectory then
+#: deletes, and every later os.getcwd() fails (seen once in CI: 77 tests after this one
+#: failed). So the instances are made one at a time; their steps run concurrently.
+_LOADING = threading.Lock()
+
+
 def test_instances_on_threads_equal_each_alone(native_fmus, reference):
     results = {}
+    cwd = os.getcwd()
 
     def work(i):
         name = sorted(native_fmus)[i % 2]
-        slave = NativeSlave(native_fmus[name], f"thread{i}")
+        with _LOADING:
+            slave = NativeSlave(native_fmus[name], f"thread{i}")
         try:
             results[i] = (name, _fresh_run(slave, 30))
         finally:
@@ -52,6 +63,6 @@ def test_instances_on_threads_equal_each_alone(native_fmus, reference):
         t.start()
     for t in threads:
         t.join()
-    assert len(results) == 4
+    assert len(results) == 4 and os.getcwd() == cwd
     for name, run in results.values():
         np.testing.assert_array_equal(run, reference[name])
