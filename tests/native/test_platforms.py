@@ -317,12 +317,10 @@ def test_fmi3_aarch64_linux_under_qemu_equals_fmi2(cross3, linux64, tmp_path, na
 
 
 @pytest.mark.parametrize("name", sorted(PORTS))
-def test_fmi3_x86_64_windows_under_wine_equals_fmi2(cross3, linux64, tmp_path_factory, name):
-    wine = shutil.which("wine") or shutil.which("wine64")
-    if wine is None:
-        pytest.skip("wine is not installed (Debian wine64)")
+def test_fmi3_x86_64_windows_under_wine_equals_fmi2(cross3, linux64, win64_host,
+                                                    tmp_path_factory, name):
+    wine, host = win64_host
     work = tmp_path_factory.mktemp(f"win3_{name}")
-    host = _host(work / "c_host.exe", [*_zig(), "-target", "x86_64-windows-gnu"])
     env = _wine_env(tmp_path_factory)
     folder = cross3[name]
     out = _run([wine], host, folder / "binaries" / "x86_64-windows" / f"{name}.dll", folder,
